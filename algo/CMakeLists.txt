@@ -1,0 +1,11 @@
+# algo: pure computation (no files, clocks, logging or globals), one library per concern.
+# Public headers live under include/armcap/algo/ and use no Eigen/OpenCV types, so that
+# users of the libraries compile fast; Eigen, OpenCV and NLopt stay inside the .cpp files.
+set(ARMCAP_ALGO_INCLUDE ${CMAKE_CURRENT_SOURCE_DIR}/include)
+
+add_subdirectory(model)    # arm model: forward kinematics, Jacobians, inverse dynamics
+add_subdirectory(signal)   # resampling, gap filling, zero-phase Butterworth
+add_subdirectory(ik)       # constrained inverse kinematics (paper II.C)
+add_subdirectory(vision)   # ArUco detection, KLT tracking, depth lifting (paper II.B)
+add_subdirectory(motion)   # the paper's protocol as smooth joint trajectories (simulator)
+add_subdirectory(eval)     # RMS / NRMS / Pearson r, as in the paper's Table I

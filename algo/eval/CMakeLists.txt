@@ -1,0 +1,1 @@
+# algo/eval: see algo/CMakeLists.txt

@@ -1,0 +1,1 @@
+# algo/ik: see algo/CMakeLists.txt

@@ -1,0 +1,1 @@
+# algo/model: see algo/CMakeLists.txt

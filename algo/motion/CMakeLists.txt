@@ -1,0 +1,1 @@
+# algo/motion: see algo/CMakeLists.txt

@@ -1,0 +1,1 @@
+# algo/signal: see algo/CMakeLists.txt

@@ -1,0 +1,1 @@
+# algo/vision: see algo/CMakeLists.txt

@@ -1,0 +1,1 @@
+# daemon/api: see daemon/CMakeLists.txt

@@ -1,0 +1,8 @@
+# The armcap command-line tool: one cmd_<name>.cpp per subcommand of spec/cli.md.
+add_executable(armcap
+  main.cpp
+  cli_common.cpp
+)
+target_include_directories(armcap PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(armcap PRIVATE daemon_version CLI11::CLI11 armcap_warnings)
+install(TARGETS armcap RUNTIME DESTINATION bin)

@@ -1,0 +1,38 @@
+// Shared pieces of the armcap subcommands: argument parsing and terminal progress.
+#pragma once
+
+#include <cstdio>
+#include <string>
+
+namespace CLI {
+class App;
+}
+
+namespace armcap::cli {
+
+/// Parses argv into app. Returns -1 when the command should go on; otherwise the exit code
+/// to return at once (0 after --help, 2 after one clear line on stderr for a bad argument).
+int parseArguments(CLI::App& app, int argc, char** argv);
+
+/// Prints "error: <message>" as one line on stderr and returns exit code 1.
+int fail(const std::string& message);
+
+/// Progress on stderr: a self-overwriting line on a terminal, nothing otherwise or when
+/// quiet. Cheap to call every frame (redraws at most 10 times a second).
+class Progress {
+ public:
+  Progress(std::string label, bool quiet);
+  ~Progress();
+  /// done of total units; total 0 means unknown.
+  void update(double done, double total);
+  /// Ends the line (prints the final state once on a terminal).
+  void finish();
+
+ private:
+  std::string label_;
+  bool enabled_;
+  double lastDraw_s_ = -1;
+  bool open_ = false;
+};
+
+}  // namespace armcap::cli

@@ -1,0 +1,54 @@
+// armcap: the command-line tool (spec/cli.md). Dispatches to one subcommand.
+#include "commands.h"
+
+#include <armcap/daemon/version.h>
+
+#include <cstdio>
+#include <cstring>
+#include <string>
+#include <vector>
+
+namespace {
+
+struct Command {
+  const char* name;
+  armcap::cli::CommandFn run;
+  const char* summary;
+};
+
+// One line per subcommand; each is implemented in cmd_<name>.cpp.
+const std::vector<Command> kCommands = {
+};
+
+void printUsage(std::FILE* out) {
+  std::fprintf(out, "usage: armcap <command> [options]   (armcap <command> --help)\n\ncommands:\n");
+  for (const Command& c : kCommands) std::fprintf(out, "  %-10s %s\n", c.name, c.summary);
+  std::fprintf(out, "\n  --version  print the version\n");
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  if (argc < 2) {
+    printUsage(stderr);
+    return 2;
+  }
+  const std::string name = argv[1];
+  if (name == "--help" || name == "-h" || name == "help") {
+    printUsage(stdout);
+    return 0;
+  }
+  if (name == "--version") {
+    std::printf("armcap %s\n", armcap::kVersion);
+    return 0;
+  }
+  for (const Command& c : kCommands) {
+    if (name == c.name) {
+      std::string program = std::string("armcap ") + c.name;
+      argv[1] = program.data();
+      return c.run(argc - 1, argv + 1);
+    }
+  }
+  std::fprintf(stderr, "armcap: unknown command '%s' (see armcap --help)\n", name.c_str());
+  return 2;
+}

@@ -1,0 +1,1 @@
+# daemon/armcapd: see daemon/CMakeLists.txt

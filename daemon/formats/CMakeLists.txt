@@ -1,0 +1,1 @@
+# daemon/formats: see daemon/CMakeLists.txt

@@ -1,0 +1,1 @@
+# daemon/jobs: see daemon/CMakeLists.txt

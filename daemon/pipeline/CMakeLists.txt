@@ -1,0 +1,1 @@
+# daemon/pipeline: see daemon/CMakeLists.txt

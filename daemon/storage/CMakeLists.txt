@@ -1,0 +1,1 @@
+# daemon/storage: see daemon/CMakeLists.txt

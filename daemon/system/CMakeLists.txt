@@ -1,0 +1,1 @@
+# daemon/system: see daemon/CMakeLists.txt

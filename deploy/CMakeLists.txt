@@ -1,0 +1,1 @@
+# deploy: systemd units, udev rules, packaging

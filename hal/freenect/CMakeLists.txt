@@ -1,0 +1,1 @@
+# hal/freenect: see hal/CMakeLists.txt

@@ -1,0 +1,1 @@
+# hal/gpio: see hal/CMakeLists.txt

@@ -1,0 +1,1 @@
+# hal/gpiod: see hal/CMakeLists.txt

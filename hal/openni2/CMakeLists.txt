@@ -1,0 +1,1 @@
+# hal/openni2: see hal/CMakeLists.txt

@@ -1,0 +1,1 @@
+# hal/recorder: see hal/CMakeLists.txt

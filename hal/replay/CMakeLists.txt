@@ -1,0 +1,1 @@
+# hal/replay: see hal/CMakeLists.txt

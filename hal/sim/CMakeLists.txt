@@ -1,0 +1,1 @@
+# hal/sim: see hal/CMakeLists.txt

@@ -1,0 +1,1 @@
+# tests/formats: see tests/CMakeLists.txt

@@ -1,0 +1,1 @@
+# tests/hal: see tests/CMakeLists.txt

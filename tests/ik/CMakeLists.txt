@@ -1,0 +1,1 @@
+# tests/ik: see tests/CMakeLists.txt

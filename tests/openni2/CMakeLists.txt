@@ -1,0 +1,1 @@
+# tests/openni2: see tests/CMakeLists.txt

@@ -1,0 +1,1 @@
+# tests/signal: see tests/CMakeLists.txt

@@ -1,0 +1,1 @@
+# tests/vision: see tests/CMakeLists.txt
