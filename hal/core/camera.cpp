@@ -14,6 +14,8 @@ Camera::~Camera() {
   }
 }
 
+Status Camera::lastError() const { return Status::ok(); }
+
 Status Camera::startDelivery(FrameCallback onFrame, EventCallback onEvent) {
   if (delivery_.joinable()) return {ErrorCode::InvalidState, "camera is already delivering frames"};
   if (Status s = start(); !s) return s;
@@ -32,8 +34,15 @@ Status Camera::startDelivery(FrameCallback onFrame, EventCallback onEvent) {
           if (onEvent) onEvent(CameraEvent::EndOfStream, "end of recording");
           deliveryRunning_ = false;
           break;
-        case ReadStatus::DeviceLost:
-          if (onEvent) onEvent(CameraEvent::DeviceLost, "camera disconnected");
+        case ReadStatus::DeviceLost: {
+          const Status why = lastError();
+          if (onEvent)
+            onEvent(CameraEvent::DeviceLost, why ? "camera disconnected" : why.message());
+          deliveryRunning_ = false;
+          break;
+        }
+        case ReadStatus::Error:
+          if (onEvent) onEvent(CameraEvent::Error, lastError().message());
           deliveryRunning_ = false;
           break;
       }

@@ -18,10 +18,12 @@ enum class ReadStatus {
   Timeout,      ///< nothing within the timeout; try again
   EndOfStream,  ///< a finite source is exhausted (replay); no further frames
   DeviceLost,   ///< the device vanished; close() and open() again to reconnect
+  Error,        ///< the source cannot go on (e.g. a recording's PNG does not decode);
+                ///< lastError() says why in one line. Further read()s return Error again.
 };
 
 /// Events delivered alongside frames in callback mode.
-enum class CameraEvent { EndOfStream, DeviceLost };
+enum class CameraEvent { EndOfStream, DeviceLost, Error };
 
 /// An RGB-D camera backend.
 ///
@@ -57,9 +59,14 @@ class Camera {
   virtual void stop() = 0;
   /// Releases the device (-> Closed). Idempotent.
   virtual void close() = 0;
+  /// Why the last read() returned ReadStatus::Error (or DeviceLost, where the backend
+  /// knows); Status::ok() otherwise. A backend that never fails that way need not override.
+  virtual Status lastError() const;
 
   /// Callback mode: start() and deliver every frame to onFrame on a delivery thread owned
-  /// by this object, until stopDelivery(), end of stream or device loss (then onEvent once).
+  /// by this object, until stopDelivery(), end of stream, device loss or an error (then
+  /// onEvent once, on the delivery thread; for CameraEvent::Error the detail is
+  /// lastError().message()).
   Status startDelivery(FrameCallback onFrame, EventCallback onEvent);
   /// Ends callback mode: joins the delivery thread and stop()s the camera.
   void stopDelivery();
