@@ -1,0 +1,72 @@
+// The replay camera: a recording on disk (spec/recording.md) played back as a Camera.
+#pragma once
+
+#include <armcap/hal/camera.h>
+#include <armcap/hal/recording.h>
+
+#include <cstddef>
+#include <string>
+#include <vector>
+
+namespace armcap::hal {
+
+/// How a recording is played back.
+struct ReplayOptions {
+  std::string directory;       ///< the recording directory (rgb.txt, depth.txt, camera.json)
+  bool realTime = false;       ///< true: read() waits so frames arrive at the pace of their
+                               ///< timestamps (demos, the daemon); false: as fast as possible
+  double maxPairGap_s = 0.02;  ///< colour/depth pairing window (associate.py default), seconds
+};
+
+/// Plays a recording back through the Camera interface (house style: replay is just
+/// another device). Each colour frame becomes one Frame, with the depth frame paired to it
+/// by associateFrames() or with no depth; Frame::deviceTime_s is the colour timestamp of the
+/// recording, Frame::hostMonotonic_s the host time of delivery.
+///
+/// Errors: open() checks what is cheap (camera.json, index files, existence of every listed
+/// file) and returns a one-line Status naming the file and line. Images are decoded in
+/// read(): a PNG that does not decode, has the wrong bit depth or channels, or a size other
+/// than camera.json's, makes read() return ReadStatus::Error with lastError() naming the
+/// file and its index line; the replay then stays at that frame (read() keeps returning
+/// Error) until stop()/start() rewinds it.
+///
+/// Threads: one thread at a time (or the delivery thread in callback mode).
+class CameraReplay : public Camera {
+ public:
+  explicit CameraReplay(ReplayOptions options);
+  ~CameraReplay() override;
+
+  Status open() override;
+  const CameraInfo& info() const override;
+  /// Rewinds to the first frame and starts the clock of real-time playback.
+  Status start() override;
+  /// Real time: waits until the next frame is due; returns Timeout when that is more than
+  /// timeout_ms away. As fast as possible: never waits, ignores timeout_ms.
+  ReadStatus read(Frame& frame, int timeout_ms) override;
+  void stop() override;
+  void close() override;
+  Status lastError() const override;
+
+  /// The recording as opened (index, subject.json). Only valid while Open or Streaming.
+  const RecordingContents& recording() const { return contents_; }
+  /// How many Frames a full playback delivers (= colour frames); 0 when Closed.
+  std::size_t frameCount() const { return pairs_.size(); }
+  /// How many colour frames have a depth partner within maxPairGap_s.
+  std::size_t pairedFrameCount() const;
+  /// Index of the next frame read() delivers (0 after start()).
+  std::size_t position() const { return next_; }
+
+ private:
+  enum class State { Closed, Open, Streaming };
+
+  ReplayOptions options_;
+  State state_ = State::Closed;
+  RecordingContents contents_;
+  std::vector<FramePair> pairs_;
+  std::size_t next_ = 0;
+  uint64_t delivered_ = 0;
+  double hostStart_s_ = 0;  // host time at which the first frame is due (real time)
+  Status error_;
+};
+
+}  // namespace armcap::hal

@@ -1,0 +1,165 @@
+// Reading a recording's index files (rgb.txt, depth.txt) and pairing colour with depth.
+#include <armcap/hal/recording.h>
+
+#include <algorithm>
+#include <cerrno>
+#include <cmath>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <tuple>
+
+namespace armcap::hal {
+namespace {
+
+namespace fs = std::filesystem;
+
+Status lineError(const std::string& file, int line, const std::string& what) {
+  return {ErrorCode::InvalidArgument, file + ":" + std::to_string(line) + ": " + what};
+}
+
+// Splits on spaces and tabs (TUM files use one space; tolerate more).
+std::vector<std::string> fields(const std::string& line) {
+  std::vector<std::string> out;
+  std::size_t i = 0;
+  while (i < line.size()) {
+    while (i < line.size() && (line[i] == ' ' || line[i] == '\t')) ++i;
+    const std::size_t start = i;
+    while (i < line.size() && line[i] != ' ' && line[i] != '\t') ++i;
+    if (i > start) out.push_back(line.substr(start, i - start));
+  }
+  return out;
+}
+
+// A decimal number that uses the whole field ("1305031102.175304"; not "12abc", "nan").
+std::optional<double> parseSeconds(const std::string& field) {
+  errno = 0;
+  char* end = nullptr;
+  const double value = std::strtod(field.c_str(), &end);
+  if (end != field.c_str() + field.size() || errno == ERANGE || !std::isfinite(value))
+    return std::nullopt;
+  return value;
+}
+
+}  // namespace
+
+Result<std::vector<IndexEntry>> readIndexFile(const std::string& path,
+                                              const std::string& displayName) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) return Status{ErrorCode::NotFound, displayName + " does not exist or cannot be read"};
+
+  std::vector<IndexEntry> entries;
+  std::string line;
+  int lineNumber = 0;
+  while (std::getline(in, line)) {
+    ++lineNumber;
+    if (!line.empty() && line.back() == '\r') line.pop_back();  // files written on Windows
+    const std::vector<std::string> parts = fields(line);
+    if (parts.empty() || parts[0][0] == '#') continue;
+    if (line.find('\0') != std::string::npos)
+      return lineError(displayName, lineNumber, "garbled line (contains a NUL byte)");
+    if (parts.size() != 2)
+      return lineError(displayName, lineNumber,
+                       "expected \"<timestamp_s> <path>\", found " + std::to_string(parts.size()) +
+                           (parts.size() == 1 ? " field (truncated line?)" : " fields"));
+    const std::optional<double> timestamp = parseSeconds(parts[0]);
+    if (!timestamp)
+      return lineError(displayName, lineNumber,
+                       "timestamp \"" + parts[0] + "\" is not a decimal number of seconds");
+    if (!entries.empty() && *timestamp <= entries.back().timestamp_s)
+      return lineError(displayName, lineNumber,
+                       "timestamp " + parts[0] + " s does not increase (line " +
+                           std::to_string(entries.back().line) + " has " +
+                           formatTimestamp(entries.back().timestamp_s) + " s)");
+    if (fs::path(parts[1]).is_absolute())
+      return lineError(displayName, lineNumber,
+                       "path \"" + parts[1] + "\" must be relative to the recording directory");
+    entries.push_back({*timestamp, parts[1], lineNumber});
+  }
+  if (in.bad()) return Status{ErrorCode::IoError, displayName + ": read failed"};
+  return entries;
+}
+
+Result<RecordingContents> openRecording(const std::string& directory) {
+  std::error_code ec;
+  if (!fs::is_directory(directory, ec))
+    return Status{ErrorCode::NotFound, "recording " + directory + " is not a directory"};
+  const fs::path root(directory);
+
+  RecordingContents contents;
+  contents.directory = directory;
+
+  const fs::path cameraPath = root / "camera.json";
+  if (!fs::exists(cameraPath, ec))
+    return Status{ErrorCode::NotFound, "camera.json is missing in " + directory +
+                                           " (intrinsics and depth_factor are required)"};
+  Result<CameraInfo> camera = readCameraJson(cameraPath.string());
+  if (!camera) return camera.status();
+  contents.camera = camera.value();
+  contents.camera.serial = directory;
+
+  const fs::path subjectPath = root / "subject.json";
+  if (fs::exists(subjectPath, ec)) {
+    Result<SubjectInfo> subject = readSubjectJson(subjectPath.string());
+    if (!subject) return subject.status();
+    contents.subject = subject.value();
+  }
+
+  struct List {
+    const char* name;
+    std::vector<IndexEntry>* entries;
+  };
+  for (const List& list : {List{"rgb.txt", &contents.color}, List{"depth.txt", &contents.depth}}) {
+    const fs::path indexPath = root / list.name;
+    if (!fs::exists(indexPath, ec))
+      return Status{ErrorCode::NotFound, std::string(list.name) + " is missing in " + directory};
+    Result<std::vector<IndexEntry>> entries = readIndexFile(indexPath.string(), list.name);
+    if (!entries) return entries.status();
+    for (const IndexEntry& entry : entries.value()) {
+      if (!fs::is_regular_file(root / entry.path, ec))
+        return Status{ErrorCode::NotFound, "file " + entry.path + " listed in " + list.name + ":" +
+                                               std::to_string(entry.line) + " does not exist"};
+    }
+    *list.entries = std::move(entries.value());
+  }
+  if (contents.color.empty()) return Status{ErrorCode::InvalidArgument, "rgb.txt lists no frames"};
+
+  // Nominal rate from the median colour interval: robust to dropped frames (a Kinect
+  // delivers 25-30 Hz with jitter, recording.md).
+  if (contents.color.size() >= 2) {
+    std::vector<double> intervals;
+    for (std::size_t i = 1; i < contents.color.size(); ++i)
+      intervals.push_back(contents.color[i].timestamp_s - contents.color[i - 1].timestamp_s);
+    std::nth_element(intervals.begin(), intervals.begin() + intervals.size() / 2, intervals.end());
+    contents.camera.nominalRateHz = 1.0 / intervals[intervals.size() / 2];
+  }
+  return contents;
+}
+
+std::vector<FramePair> associateFrames(const std::vector<double>& color_s,
+                                       const std::vector<double>& depth_s, double maxPairGap_s) {
+  // Candidates: every pair strictly closer than the gap (associate.py uses "<"). A sliding
+  // window over the sorted depth list finds them without the N*M loop of associate.py.
+  std::vector<std::tuple<double, std::size_t, std::size_t>> candidates;
+  std::size_t first = 0;
+  for (std::size_t c = 0; c < color_s.size(); ++c) {
+    while (first < depth_s.size() && depth_s[first] <= color_s[c] - maxPairGap_s) ++first;
+    for (std::size_t d = first; d < depth_s.size() && depth_s[d] < color_s[c] + maxPairGap_s; ++d) {
+      const double gap = std::fabs(color_s[c] - depth_s[d]);
+      if (gap < maxPairGap_s) candidates.emplace_back(gap, c, d);
+    }
+  }
+  // Greedy by smallest difference, one-to-one; the tuple order breaks ties like Python's sort.
+  std::sort(candidates.begin(), candidates.end());
+  std::vector<FramePair> pairs(color_s.size());
+  std::vector<bool> depthUsed(depth_s.size(), false);
+  for (std::size_t c = 0; c < color_s.size(); ++c) pairs[c].color = c;
+  for (const auto& [gap, c, d] : candidates) {
+    if (pairs[c].depth || depthUsed[d]) continue;
+    pairs[c].depth = d;
+    depthUsed[d] = true;
+  }
+  return pairs;
+}
+
+}  // namespace armcap::hal
