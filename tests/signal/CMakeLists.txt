@@ -1,1 +1,11 @@
-# tests/signal: see tests/CMakeLists.txt
+# tests/signal: the marker signal chain (unit) and its scipy comparison (golden).
+armcap_test(test_signal
+  SOURCES test_resample.cpp test_gap_fill.cpp test_chain.cpp
+  LIBS algo_signal
+  LABELS unit
+)
+armcap_test(test_signal_golden
+  SOURCES test_butterworth.cpp
+  LIBS algo_signal
+  LABELS golden
+)
