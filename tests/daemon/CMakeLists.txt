@@ -1,1 +1,5 @@
-# tests/daemon: see tests/CMakeLists.txt
+# tests/daemon: armcapd's configuration, notify, event loop, storage, sessions, jobs, system.
+armcap_test(daemon_system_test
+  SOURCES config_test.cpp notify_test.cpp event_loop_test.cpp
+  LIBS daemon_system
+  LABELS unit)

@@ -1,0 +1,143 @@
+// armcapd's configuration: one TOML file (spec/daemon.md) parsed into plain structs.
+#pragma once
+
+#include <stdexcept>
+#include <string>
+
+namespace armcap::daemon {
+
+/// A configuration file that cannot be used: what() is one line naming the file and the key,
+/// e.g. `armcapd.toml: [jobs] schedule: expected "HH:MM-HH:MM" or "immediate", got "1am"`.
+class ConfigError : public std::runtime_error {
+ public:
+  using std::runtime_error::runtime_error;
+};
+
+/// [camera]: which RGB-D source feeds the live capture.
+struct CameraConfig {
+  std::string backend = "openni2";   ///< "openni2" | "freenect" | "replay" | "sim"
+  std::string device;                ///< openni2/freenect: URI or index; empty = first device
+  std::string path;                  ///< replay: the recording directory (recording.md)
+  bool realtime = true;              ///< replay: deliver at the recorded pace
+  bool loop = false;                 ///< replay: start again at the end instead of stopping
+  long long seed = 1;                ///< sim: the simulated motion and noise are fixed by it
+  std::string side = "right";        ///< sim: which arm the simulated subject moves
+  int subject = 1;                   ///< sim: reproducible anthropometry (armcap simulate)
+  std::string control;               ///< sim: FIFO for "unplug", "replug", "stall S"; "" = none
+  double reconnectInterval_s = 3.0;  ///< retry open() this often while the camera is missing
+  double stallTimeout_s = 2.0;       ///< no frame for this long while streaming = camera lost
+};
+
+/// [gpio]: the start/stop button and the four LEDs.
+struct GpioConfig {
+  std::string backend = "gpiod";   ///< "gpiod" | "sim" | "none"
+  std::string chip = "gpiochip0";  ///< gpiod: chip name or path
+  int buttonLine = 17;             ///< gpiod: line offsets on the chip
+  int ledReadyLine = 22;
+  int ledRecordingLine = 23;
+  int ledProcessingLine = 24;
+  int ledFaultLine = 25;
+  std::string control;  ///< sim: FIFO the daemon creates; the line "press" presses the button
+};
+
+/// [storage]: where the database lives and how capture batches reach it.
+struct StorageConfig {
+  std::string stateDir = "/var/lib/armcap";  ///< armcap.db, api.token, recordings/
+  double batchInterval_s = 0.5;              ///< commit queued samples at least this often (<= 1)
+  int batchMaxSamples = 64;                  ///< ... or as soon as this many are queued
+};
+
+/// [api]: the REST API (built by a later issue; the keys are parsed and checked now).
+struct ApiConfig {
+  std::string listen = "127.0.0.1:8080";  ///< "ADDRESS:PORT"; port 0 picks a free port
+  std::string tokenFile;                  ///< "" = STATE_DIR/api.token
+  std::string tlsCert;                    ///< both set: HTTPS
+  std::string tlsKey;
+};
+
+/// A daily window of local wall-clock time, minutes after midnight; may wrap midnight.
+struct ScheduleWindow {
+  bool immediate = false;  ///< "immediate": any time the box is idle
+  int start_min = 60;      ///< inclusive
+  int end_min = 300;       ///< exclusive; end < start wraps past midnight
+
+  /// True when minuteOfDay (0..1439, local time) lies inside the window.
+  bool contains(int minuteOfDay) const;
+};
+
+/// Parses "HH:MM-HH:MM" or "immediate"; throws ConfigError(message without file/key prefix).
+ScheduleWindow parseScheduleWindow(const std::string& text);
+
+/// [jobs]: the nightly constrained-IK queue.
+struct JobsConfig {
+  std::string schedule = "01:00-05:00";  ///< nightly window, local time; or "immediate"
+  ScheduleWindow window;                 ///< schedule, parsed
+  int maxTries = 3;                      ///< a job failing (or interrupted) this often is failed
+  double maxJobDuration_s = 3600;        ///< watchdog: a job running longer counts as stuck
+};
+
+/// [session]: what one recording session may do.
+struct SessionConfig {
+  double maxDuration_s = 900;  ///< a session stops by itself after this long
+  bool keepRecording = false;  ///< also keep the RGB-D images (privacy: off by default)
+  std::string recordingDir;    ///< "" = STATE_DIR/recordings; one folder per session
+};
+
+/// [subject]: defaults for a session's subject (subject.json keys of recording.md).
+struct SubjectConfig {
+  std::string side = "right";   ///< "right" | "left"
+  double upperArmLength_m = 0;  ///< l1, shoulder to elbow marker; 0 = estimate from data
+  double forearmLength_m = 0;   ///< l2, elbow to hand marker; 0 = estimate from data
+  double height_m = 1.75;       ///< anthropometric tables (torque constraint)
+  double mass_kg = 75;
+  std::string sex = "male";  ///< "male" | "female"
+};
+
+/// [pipeline]: the offline signal chain and IK, shared with `armcap process --config`.
+struct PipelineConfig {
+  double resampleRate_Hz = 30;  ///< uniform rate after resampling
+  double maxGap_s = 0.5;        ///< longer gaps are left empty instead of filled
+  double filterCutoff_Hz = 6;   ///< zero-phase Butterworth low-pass cut-off
+  int filterOrder = 2;          ///< Butterworth order (applied forward and backward)
+  int ikWindowSamples = 30;     ///< samples per IK window (platform.md: 30 is within 0.4%)
+};
+
+/// [log]: journald priorities; messages above the level are dropped.
+struct LogConfig {
+  std::string level = "info";  ///< "error" | "warning" | "info" | "debug"
+};
+
+/// The whole file. Defaults are the values documented in config/armcapd.toml.
+struct DaemonConfig {
+  CameraConfig camera;
+  GpioConfig gpio;
+  StorageConfig storage;
+  ApiConfig api;
+  JobsConfig jobs;
+  SessionConfig session;
+  SubjectConfig subject;
+  PipelineConfig pipeline;
+  LogConfig log;
+
+  /// STATE_DIR/armcap.db
+  std::string databasePath() const;
+  /// session.recordingDir or STATE_DIR/recordings
+  std::string recordingsPath() const;
+};
+
+/// Reads and checks a configuration file. Throws ConfigError naming the file and key for an
+/// unreadable file, a TOML syntax error, an unknown table or key, or a bad value.
+DaemonConfig loadConfig(const std::string& path);
+
+/// Same, from text; fileName is only used in messages.
+DaemonConfig parseConfig(const std::string& text, const std::string& fileName);
+
+/// The effective settings as TOML (every key, defaults filled in): `armcapd --check-config`.
+std::string formatConfig(const DaemonConfig& config);
+
+/// Keys that SIGHUP applies live; every other change needs a restart (see armcapd.toml).
+/// Copies the live keys of `fresh` into `running` and returns the names of keys that
+/// differ but need a restart ("camera.backend", ...), so the daemon can log them.
+std::string applyLiveKeys(DaemonConfig& running, const DaemonConfig& fresh);
+
+}  // namespace armcap::daemon

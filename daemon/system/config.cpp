@@ -1,0 +1,366 @@
+// Parses armcapd.toml into DaemonConfig: the one place toml++ is included (house style).
+#include <armcap/daemon/config.h>
+
+#include <toml++/toml.h>
+
+#include <cmath>
+#include <cstdio>
+#include <fstream>
+#include <initializer_list>
+#include <set>
+#include <sstream>
+
+namespace armcap::daemon {
+
+bool ScheduleWindow::contains(int minuteOfDay) const {
+  if (immediate) return true;
+  if (start_min == end_min) return false;
+  if (start_min < end_min) return minuteOfDay >= start_min && minuteOfDay < end_min;
+  return minuteOfDay >= start_min || minuteOfDay < end_min;  // wraps past midnight
+}
+
+namespace {
+
+// "HH:MM" -> minutes after midnight, or -1.
+int parseClock(const std::string& text) {
+  if (text.size() != 5 || text[2] != ':') return -1;
+  for (int i : {0, 1, 3, 4})
+    if (text[i] < '0' || text[i] > '9') return -1;
+  const int hours = (text[0] - '0') * 10 + (text[1] - '0');
+  const int minutes = (text[3] - '0') * 10 + (text[4] - '0');
+  if (hours > 24 || minutes > 59 || (hours == 24 && minutes != 0)) return -1;
+  return hours * 60 + minutes;
+}
+
+std::string quoted(const std::string& s) { return "\"" + s + "\""; }
+
+// Reads one table, remembering which keys it consumed so that leftovers are reported.
+class TableReader {
+ public:
+  TableReader(const toml::table* table, std::string file, std::string name)
+      : table_(table), file_(std::move(file)), name_(std::move(name)) {}
+
+  [[noreturn]] void fail(const std::string& key, const std::string& what) const {
+    throw ConfigError(file_ + ": [" + name_ + "] " + key + ": " + what);
+  }
+
+  void string(const char* key, std::string& out, std::initializer_list<const char*> allowed = {}) {
+    const toml::node* node = find(key);
+    if (!node) return;
+    const auto value = node->value<std::string>();
+    if (!node->is_string() || !value) fail(key, "expected a string, got " + describe(*node));
+    if (allowed.size() > 0) {
+      std::string choices;
+      bool ok = false;
+      for (const char* a : allowed) {
+        choices += (choices.empty() ? "" : " | ") + quoted(a);
+        ok = ok || *value == a;
+      }
+      if (!ok) fail(key, "expected " + choices + ", got " + quoted(*value));
+    }
+    out = *value;
+  }
+
+  void number(const char* key, double& out, double min, double max) {
+    const toml::node* node = find(key);
+    if (!node) return;
+    if (!node->is_number()) fail(key, "expected a number, got " + describe(*node));
+    const double value = *node->value<double>();
+    if (!std::isfinite(value) || value < min || value > max) fail(key, rangeText(min, max, value));
+    out = value;
+  }
+
+  void integer(const char* key, int& out, long long min, long long max) {
+    long long wide = out;
+    integer(key, wide, min, max);
+    out = static_cast<int>(wide);
+  }
+
+  void integer(const char* key, long long& out, long long min, long long max) {
+    const toml::node* node = find(key);
+    if (!node) return;
+    if (!node->is_integer()) fail(key, "expected an integer, got " + describe(*node));
+    const long long value = *node->value<long long>();
+    if (value < min || value > max) fail(key, rangeText(min, max, static_cast<double>(value)));
+    out = value;
+  }
+
+  void boolean(const char* key, bool& out) {
+    const toml::node* node = find(key);
+    if (!node) return;
+    if (!node->is_boolean()) fail(key, "expected true or false, got " + describe(*node));
+    out = *node->value<bool>();
+  }
+
+  // After every known key was read: anything left is a typo or a key from another version.
+  void rejectUnknown() const {
+    if (!table_) return;
+    for (const auto& [key, node] : *table_) {
+      const std::string k(key.str());
+      if (!seen_.count(k)) fail(k, "unknown key");
+    }
+  }
+
+ private:
+  const toml::node* find(const char* key) {
+    seen_.insert(key);
+    return table_ ? table_->get(key) : nullptr;
+  }
+
+  static std::string describe(const toml::node& node) {
+    if (node.is_table()) return "a table";
+    if (node.is_array()) return "an array";
+    if (node.is_string()) return quoted(*node.value<std::string>());
+    if (node.is_boolean()) return *node.value<bool>() ? "true" : "false";
+    if (node.is_integer()) return std::to_string(*node.value<long long>());
+    if (node.is_floating_point()) {
+      char text[64];
+      std::snprintf(text, sizeof text, "%g", *node.value<double>());
+      return text;
+    }
+    return "a date or time";
+  }
+
+  static std::string rangeText(double min, double max, double value) {
+    char text[160];
+    std::snprintf(text, sizeof text, "expected a value in [%g, %g], got %g", min, max, value);
+    return text;
+  }
+
+  const toml::table* table_;
+  std::string file_;
+  std::string name_;
+  std::set<std::string> seen_;
+};
+
+void readConfig(const toml::table& root, const std::string& file, DaemonConfig& c) {
+  static const std::set<std::string> kTables = {"camera",  "gpio",    "storage",  "api", "jobs",
+                                                "session", "subject", "pipeline", "log"};
+  for (const auto& [key, node] : root) {
+    const std::string k(key.str());
+    if (!kTables.count(k)) throw ConfigError(file + ": [" + k + "]: unknown table");
+    if (!node.is_table()) throw ConfigError(file + ": " + k + ": expected a table [" + k + "]");
+  }
+  auto table = [&](const char* name) { return TableReader(root[name].as_table(), file, name); };
+
+  TableReader camera = table("camera");
+  camera.string("backend", c.camera.backend, {"openni2", "freenect", "replay", "sim"});
+  camera.string("device", c.camera.device);
+  camera.string("path", c.camera.path);
+  camera.boolean("realtime", c.camera.realtime);
+  camera.boolean("loop", c.camera.loop);
+  camera.integer("seed", c.camera.seed, 0, 1LL << 62);
+  camera.string("side", c.camera.side, {"right", "left"});
+  camera.integer("subject", c.camera.subject, 0, 1000000);
+  camera.string("control", c.camera.control);
+  camera.number("reconnect_interval_s", c.camera.reconnectInterval_s, 0.1, 3600);
+  camera.number("stall_timeout_s", c.camera.stallTimeout_s, 0.2, 600);
+  camera.rejectUnknown();
+  if (c.camera.backend == "replay" && c.camera.path.empty())
+    camera.fail("path", "backend \"replay\" needs path = \"DIR\" (a recording)");
+
+  TableReader gpio = table("gpio");
+  gpio.string("backend", c.gpio.backend, {"gpiod", "sim", "none"});
+  gpio.string("chip", c.gpio.chip);
+  gpio.integer("button_line", c.gpio.buttonLine, 0, 4095);
+  gpio.integer("led_ready_line", c.gpio.ledReadyLine, 0, 4095);
+  gpio.integer("led_recording_line", c.gpio.ledRecordingLine, 0, 4095);
+  gpio.integer("led_processing_line", c.gpio.ledProcessingLine, 0, 4095);
+  gpio.integer("led_fault_line", c.gpio.ledFaultLine, 0, 4095);
+  gpio.string("control", c.gpio.control);
+  gpio.rejectUnknown();
+  if (c.gpio.backend == "sim" && c.gpio.control.empty())
+    gpio.fail("control", "backend \"sim\" needs control = \"PATH\" (a FIFO)");
+
+  TableReader storage = table("storage");
+  storage.string("state_dir", c.storage.stateDir);
+  storage.number("batch_interval_s", c.storage.batchInterval_s, 0.01, 1.0);
+  storage.integer("batch_max_samples", c.storage.batchMaxSamples, 1, 100000);
+  storage.rejectUnknown();
+  if (c.storage.stateDir.empty()) storage.fail("state_dir", "must not be empty");
+
+  TableReader api = table("api");
+  api.string("listen", c.api.listen);
+  api.string("token_file", c.api.tokenFile);
+  api.string("tls_cert", c.api.tlsCert);
+  api.string("tls_key", c.api.tlsKey);
+  api.rejectUnknown();
+  {
+    const auto colon = c.api.listen.rfind(':');
+    const std::string port = colon == std::string::npos ? "" : c.api.listen.substr(colon + 1);
+    bool ok = colon != std::string::npos && colon > 0 && !port.empty() && port.size() <= 5 &&
+              port.find_first_not_of("0123456789") == std::string::npos;
+    if (ok) ok = std::stol(port) <= 65535;
+    if (!ok) api.fail("listen", "expected \"ADDRESS:PORT\", got " + quoted(c.api.listen));
+  }
+  if (c.api.tlsCert.empty() != c.api.tlsKey.empty())
+    api.fail(c.api.tlsCert.empty() ? "tls_cert" : "tls_key",
+             "tls_cert and tls_key must be set together");
+
+  TableReader jobs = table("jobs");
+  jobs.string("schedule", c.jobs.schedule);
+  jobs.integer("max_tries", c.jobs.maxTries, 1, 100);
+  jobs.number("max_job_duration_s", c.jobs.maxJobDuration_s, 1, 7 * 86400.0);
+  jobs.rejectUnknown();
+  try {
+    c.jobs.window = parseScheduleWindow(c.jobs.schedule);
+  } catch (const ConfigError& e) {
+    jobs.fail("schedule", e.what());
+  }
+
+  TableReader session = table("session");
+  session.number("max_duration_s", c.session.maxDuration_s, 1, 86400);
+  session.boolean("keep_recording", c.session.keepRecording);
+  session.string("recording_dir", c.session.recordingDir);
+  session.rejectUnknown();
+
+  TableReader subject = table("subject");
+  subject.string("side", c.subject.side, {"right", "left"});
+  subject.number("upper_arm_length_m", c.subject.upperArmLength_m, 0, 1.0);
+  subject.number("forearm_length_m", c.subject.forearmLength_m, 0, 1.0);
+  subject.number("height_m", c.subject.height_m, 0.5, 2.5);
+  subject.number("mass_kg", c.subject.mass_kg, 10, 300);
+  subject.string("sex", c.subject.sex, {"male", "female"});
+  subject.rejectUnknown();
+
+  TableReader pipeline = table("pipeline");
+  pipeline.number("resample_rate_hz", c.pipeline.resampleRate_Hz, 1, 1000);
+  pipeline.number("max_gap_s", c.pipeline.maxGap_s, 0, 10);
+  pipeline.number("filter_cutoff_hz", c.pipeline.filterCutoff_Hz, 0.1, 100);
+  pipeline.integer("filter_order", c.pipeline.filterOrder, 1, 8);
+  pipeline.integer("ik_window_samples", c.pipeline.ikWindowSamples, 1, 1000);
+  pipeline.rejectUnknown();
+  if (c.pipeline.filterCutoff_Hz >= c.pipeline.resampleRate_Hz / 2)
+    pipeline.fail("filter_cutoff_hz", "must be below half of resample_rate_hz (Nyquist)");
+
+  TableReader log = table("log");
+  log.string("level", c.log.level, {"error", "warning", "info", "debug"});
+  log.rejectUnknown();
+}
+
+}  // namespace
+
+ScheduleWindow parseScheduleWindow(const std::string& text) {
+  ScheduleWindow window;
+  if (text == "immediate") {
+    window.immediate = true;
+    return window;
+  }
+  const int start = text.size() == 11 && text[5] == '-' ? parseClock(text.substr(0, 5)) : -1;
+  const int end = start >= 0 ? parseClock(text.substr(6, 5)) : -1;
+  if (start < 0 || end < 0 || start == end)
+    throw ConfigError("expected \"HH:MM-HH:MM\" or \"immediate\", got " + quoted(text));
+  window.start_min = start % 1440;
+  window.end_min = end % 1440;
+  return window;
+}
+
+std::string DaemonConfig::databasePath() const { return storage.stateDir + "/armcap.db"; }
+
+std::string DaemonConfig::recordingsPath() const {
+  return session.recordingDir.empty() ? storage.stateDir + "/recordings" : session.recordingDir;
+}
+
+DaemonConfig parseConfig(const std::string& text, const std::string& fileName) {
+  toml::table root;
+  try {
+    root = toml::parse(text, fileName);
+  } catch (const toml::parse_error& e) {
+    throw ConfigError(fileName + ":" + std::to_string(e.source().begin.line) + ": " +
+                      std::string(e.description()));
+  }
+  DaemonConfig config;
+  readConfig(root, fileName, config);
+  return config;
+}
+
+DaemonConfig loadConfig(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw ConfigError(path + ": cannot read the configuration file");
+  std::ostringstream text;
+  text << in.rdbuf();
+  return parseConfig(text.str(), path);
+}
+
+std::string formatConfig(const DaemonConfig& c) {
+  auto str = [](const std::string& s) { return quoted(s); };
+  auto num = [](double v) {
+    char text[64];
+    std::snprintf(text, sizeof text, "%.10g", v);
+    std::string s = text;
+    if (s.find_first_of(".eE") == std::string::npos) s += ".0";
+    return s;
+  };
+  auto yes = [](bool b) { return std::string(b ? "true" : "false"); };
+  std::ostringstream o;
+  o << "[camera]\nbackend = " << str(c.camera.backend) << "\ndevice = " << str(c.camera.device)
+    << "\npath = " << str(c.camera.path) << "\nrealtime = " << yes(c.camera.realtime)
+    << "\nloop = " << yes(c.camera.loop) << "\nseed = " << c.camera.seed
+    << "\nside = " << str(c.camera.side) << "\nsubject = " << c.camera.subject
+    << "\ncontrol = " << str(c.camera.control)
+    << "\nreconnect_interval_s = " << num(c.camera.reconnectInterval_s)
+    << "\nstall_timeout_s = " << num(c.camera.stallTimeout_s) << "\n\n";
+  o << "[gpio]\nbackend = " << str(c.gpio.backend) << "\nchip = " << str(c.gpio.chip)
+    << "\nbutton_line = " << c.gpio.buttonLine << "\nled_ready_line = " << c.gpio.ledReadyLine
+    << "\nled_recording_line = " << c.gpio.ledRecordingLine
+    << "\nled_processing_line = " << c.gpio.ledProcessingLine
+    << "\nled_fault_line = " << c.gpio.ledFaultLine << "\ncontrol = " << str(c.gpio.control)
+    << "\n\n";
+  o << "[storage]\nstate_dir = " << str(c.storage.stateDir)
+    << "\nbatch_interval_s = " << num(c.storage.batchInterval_s)
+    << "\nbatch_max_samples = " << c.storage.batchMaxSamples << "\n\n";
+  o << "[api]\nlisten = " << str(c.api.listen) << "\ntoken_file = " << str(c.api.tokenFile)
+    << "\ntls_cert = " << str(c.api.tlsCert) << "\ntls_key = " << str(c.api.tlsKey) << "\n\n";
+  o << "[jobs]\nschedule = " << str(c.jobs.schedule) << "\nmax_tries = " << c.jobs.maxTries
+    << "\nmax_job_duration_s = " << num(c.jobs.maxJobDuration_s) << "\n\n";
+  o << "[session]\nmax_duration_s = " << num(c.session.maxDuration_s)
+    << "\nkeep_recording = " << yes(c.session.keepRecording)
+    << "\nrecording_dir = " << str(c.session.recordingDir) << "\n\n";
+  o << "[subject]\nside = " << str(c.subject.side)
+    << "\nupper_arm_length_m = " << num(c.subject.upperArmLength_m)
+    << "\nforearm_length_m = " << num(c.subject.forearmLength_m)
+    << "\nheight_m = " << num(c.subject.height_m) << "\nmass_kg = " << num(c.subject.mass_kg)
+    << "\nsex = " << str(c.subject.sex) << "\n\n";
+  o << "[pipeline]\nresample_rate_hz = " << num(c.pipeline.resampleRate_Hz)
+    << "\nmax_gap_s = " << num(c.pipeline.maxGap_s)
+    << "\nfilter_cutoff_hz = " << num(c.pipeline.filterCutoff_Hz)
+    << "\nfilter_order = " << c.pipeline.filterOrder
+    << "\nik_window_samples = " << c.pipeline.ikWindowSamples << "\n\n";
+  o << "[log]\nlevel = " << str(c.log.level) << "\n";
+  return o.str();
+}
+
+std::string applyLiveKeys(DaemonConfig& running, const DaemonConfig& fresh) {
+  // Live: what the event loop reads afresh at each use. Everything that opened a device,
+  // a file or a socket at start-up needs a restart.
+  running.jobs = fresh.jobs;
+  running.session.maxDuration_s = fresh.session.maxDuration_s;
+  running.subject = fresh.subject;
+  running.pipeline = fresh.pipeline;
+  running.log = fresh.log;
+  running.storage.batchInterval_s = fresh.storage.batchInterval_s;
+  running.storage.batchMaxSamples = fresh.storage.batchMaxSamples;
+
+  std::string needRestart;
+  auto check = [&](bool differs, const char* key) {
+    if (differs) needRestart += (needRestart.empty() ? "" : ", ") + std::string(key);
+  };
+  const DaemonConfig& r = running;
+  const DaemonConfig& f = fresh;
+  DaemonConfig cameraOnlyR, cameraOnlyF, gpioOnlyR, gpioOnlyF;
+  cameraOnlyR.camera = r.camera;
+  cameraOnlyF.camera = f.camera;
+  gpioOnlyR.gpio = r.gpio;
+  gpioOnlyF.gpio = f.gpio;
+  check(formatConfig(cameraOnlyR) != formatConfig(cameraOnlyF), "[camera]");
+  check(formatConfig(gpioOnlyR) != formatConfig(gpioOnlyF), "[gpio]");
+  check(r.storage.stateDir != f.storage.stateDir, "storage.state_dir");
+  check(r.api.listen != f.api.listen || r.api.tokenFile != f.api.tokenFile ||
+            r.api.tlsCert != f.api.tlsCert || r.api.tlsKey != f.api.tlsKey,
+        "[api]");
+  check(r.session.keepRecording != f.session.keepRecording, "session.keep_recording");
+  check(r.session.recordingDir != f.session.recordingDir, "session.recording_dir");
+  return needRestart;
+}
+
+}  // namespace armcap::daemon

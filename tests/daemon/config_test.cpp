@@ -1,0 +1,199 @@
+// Tests of armcapd.toml parsing: defaults, every key, and one error line per bad input.
+#include <armcap/daemon/config.h>
+
+#include <gtest/gtest.h>
+
+#include <fstream>
+#include <string>
+
+using armcap::daemon::ConfigError;
+using armcap::daemon::DaemonConfig;
+using armcap::daemon::parseConfig;
+
+namespace {
+
+// The message of the ConfigError that text raises, or "" if it parses.
+std::string errorOf(const std::string& text) {
+  try {
+    parseConfig(text, "armcapd.toml");
+  } catch (const ConfigError& e) {
+    return e.what();
+  }
+  return "";
+}
+
+}  // namespace
+
+TEST(Config, EmptyFileGivesDocumentedDefaults) {
+  const DaemonConfig c = parseConfig("", "armcapd.toml");
+  EXPECT_EQ(c.camera.backend, "openni2");
+  EXPECT_EQ(c.gpio.backend, "gpiod");
+  EXPECT_EQ(c.storage.stateDir, "/var/lib/armcap");
+  EXPECT_EQ(c.api.listen, "127.0.0.1:8080");
+  EXPECT_EQ(c.jobs.schedule, "01:00-05:00");
+  EXPECT_FALSE(c.jobs.window.immediate);
+  EXPECT_EQ(c.jobs.window.start_min, 60);
+  EXPECT_EQ(c.jobs.window.end_min, 300);
+  EXPECT_DOUBLE_EQ(c.session.maxDuration_s, 900);
+  EXPECT_FALSE(c.session.keepRecording);
+  EXPECT_EQ(c.subject.side, "right");
+  EXPECT_EQ(c.databasePath(), "/var/lib/armcap/armcap.db");
+  EXPECT_EQ(c.recordingsPath(), "/var/lib/armcap/recordings");
+}
+
+TEST(Config, ReadsEveryTable) {
+  const DaemonConfig c = parseConfig(R"(
+[camera]
+backend = "sim"
+seed = 7
+side = "left"
+reconnect_interval_s = 1
+[gpio]
+backend = "sim"
+control = "/tmp/x/control"
+[storage]
+state_dir = "/tmp/state"
+batch_interval_s = 0.25
+[api]
+listen = "0.0.0.0:0"
+[jobs]
+schedule = "immediate"
+max_tries = 5
+[session]
+max_duration_s = 20.5
+keep_recording = true
+[subject]
+upper_arm_length_m = 0.3
+mass_kg = 80
+sex = "female"
+[pipeline]
+filter_cutoff_hz = 5
+[log]
+level = "debug"
+)",
+                                     "armcapd.toml");
+  EXPECT_EQ(c.camera.backend, "sim");
+  EXPECT_EQ(c.camera.seed, 7);
+  EXPECT_EQ(c.camera.side, "left");
+  EXPECT_DOUBLE_EQ(c.camera.reconnectInterval_s, 1.0);  // an integer is accepted for a number
+  EXPECT_EQ(c.gpio.control, "/tmp/x/control");
+  EXPECT_EQ(c.databasePath(), "/tmp/state/armcap.db");
+  EXPECT_DOUBLE_EQ(c.storage.batchInterval_s, 0.25);
+  EXPECT_EQ(c.api.listen, "0.0.0.0:0");
+  EXPECT_TRUE(c.jobs.window.immediate);
+  EXPECT_EQ(c.jobs.maxTries, 5);
+  EXPECT_DOUBLE_EQ(c.session.maxDuration_s, 20.5);
+  EXPECT_TRUE(c.session.keepRecording);
+  EXPECT_DOUBLE_EQ(c.subject.upperArmLength_m, 0.3);
+  EXPECT_DOUBLE_EQ(c.subject.mass_kg, 80);
+  EXPECT_EQ(c.subject.sex, "female");
+  EXPECT_DOUBLE_EQ(c.pipeline.filterCutoff_Hz, 5);
+  EXPECT_EQ(c.log.level, "debug");
+}
+
+TEST(Config, BadScheduleNamesKeyAndValue) {
+  EXPECT_EQ(errorOf("[jobs]\nschedule = \"1am\"\n"),
+            "armcapd.toml: [jobs] schedule: expected \"HH:MM-HH:MM\" or \"immediate\", got "
+            "\"1am\"");
+  EXPECT_NE(errorOf("[jobs]\nschedule = \"25:00-05:00\"\n"), "");
+  EXPECT_NE(errorOf("[jobs]\nschedule = \"01:60-05:00\"\n"), "");
+  EXPECT_NE(errorOf("[jobs]\nschedule = \"01:00-01:00\"\n"), "");
+  EXPECT_NE(errorOf("[jobs]\nschedule = \"01:00 05:00\"\n"), "");
+}
+
+TEST(Config, EveryKindOfErrorIsOneLineNamingTheKey) {
+  EXPECT_EQ(errorOf("[camera]\nbackend = \"kinect\"\n"),
+            "armcapd.toml: [camera] backend: expected \"openni2\" | \"freenect\" | \"replay\" | "
+            "\"sim\", got \"kinect\"");
+  EXPECT_EQ(errorOf("[camera]\nbakend = \"sim\"\n"), "armcapd.toml: [camera] bakend: unknown key");
+  EXPECT_EQ(errorOf("[cameras]\n"), "armcapd.toml: [cameras]: unknown table");
+  EXPECT_EQ(errorOf("camera = 3\n"), "armcapd.toml: camera: expected a table [camera]");
+  EXPECT_EQ(errorOf("[session]\nmax_duration_s = \"long\"\n"),
+            "armcapd.toml: [session] max_duration_s: expected a number, got \"long\"");
+  EXPECT_EQ(errorOf("[session]\nmax_duration_s = -5\n"),
+            "armcapd.toml: [session] max_duration_s: expected a value in [1, 86400], got -5");
+  EXPECT_EQ(errorOf("[session]\nkeep_recording = 1\n"),
+            "armcapd.toml: [session] keep_recording: expected true or false, got 1");
+  EXPECT_EQ(errorOf("[jobs]\nmax_tries = 2.5\n"),
+            "armcapd.toml: [jobs] max_tries: expected an integer, got 2.5");
+  EXPECT_EQ(errorOf("[api]\nlisten = \"localhost\"\n"),
+            "armcapd.toml: [api] listen: expected \"ADDRESS:PORT\", got \"localhost\"");
+  EXPECT_EQ(errorOf("[api]\nlisten = \"127.0.0.1:70000\"\n"),
+            "armcapd.toml: [api] listen: expected \"ADDRESS:PORT\", got \"127.0.0.1:70000\"");
+  EXPECT_EQ(errorOf("[api]\ntls_cert = \"/c.pem\"\n"),
+            "armcapd.toml: [api] tls_key: tls_cert and tls_key must be set together");
+  EXPECT_EQ(errorOf("[camera]\nbackend = \"replay\"\n"),
+            "armcapd.toml: [camera] path: backend \"replay\" needs path = \"DIR\" (a recording)");
+  EXPECT_EQ(errorOf("[gpio]\nbackend = \"sim\"\n"),
+            "armcapd.toml: [gpio] control: backend \"sim\" needs control = \"PATH\" (a FIFO)");
+  EXPECT_EQ(errorOf("[storage]\nbatch_interval_s = 2\n"),
+            "armcapd.toml: [storage] batch_interval_s: expected a value in [0.01, 1], got 2");
+  EXPECT_EQ(errorOf("[subject]\nside = \"both\"\n"),
+            "armcapd.toml: [subject] side: expected \"right\" | \"left\", got \"both\"");
+  EXPECT_EQ(errorOf("[pipeline]\nfilter_cutoff_hz = 20\n"),
+            "armcapd.toml: [pipeline] filter_cutoff_hz: must be below half of resample_rate_hz "
+            "(Nyquist)");
+  EXPECT_EQ(errorOf("[log]\nlevel = \"loud\"\n"),
+            "armcapd.toml: [log] level: expected \"error\" | \"warning\" | \"info\" | \"debug\", "
+            "got \"loud\"");
+  // TOML syntax errors carry the line number.
+  EXPECT_EQ(errorOf("[jobs]\nschedule = \n").rfind("armcapd.toml:2: ", 0), 0u);
+}
+
+TEST(Config, MissingFileIsAnError) {
+  try {
+    armcap::daemon::loadConfig("/nonexistent/armcapd.toml");
+    FAIL() << "no error";
+  } catch (const ConfigError& e) {
+    EXPECT_STREQ(e.what(), "/nonexistent/armcapd.toml: cannot read the configuration file");
+  }
+}
+
+TEST(Config, FormattedConfigParsesBackToTheSameSettings) {
+  DaemonConfig c =
+      parseConfig("[jobs]\nschedule = \"22:30-02:00\"\n[camera]\nbackend = \"sim\"\n", "a.toml");
+  const std::string text = armcap::daemon::formatConfig(c);
+  const DaemonConfig again = parseConfig(text, "formatted.toml");
+  EXPECT_EQ(armcap::daemon::formatConfig(again), text);
+  EXPECT_NE(text.find("schedule = \"22:30-02:00\""), std::string::npos);
+}
+
+TEST(Config, ShippedConfigFileParses) {
+  const std::string path = std::string(ARMCAP_TEST_DATA_DIR) + "/../../config/armcapd.toml";
+  const DaemonConfig c = armcap::daemon::loadConfig(path);
+  // The shipped file documents the defaults: it must equal an empty file.
+  EXPECT_EQ(armcap::daemon::formatConfig(c),
+            armcap::daemon::formatConfig(parseConfig("", "empty.toml")));
+}
+
+TEST(ScheduleWindow, InsideAndWrapping) {
+  using armcap::daemon::parseScheduleWindow;
+  const auto night = parseScheduleWindow("01:00-05:00");
+  EXPECT_FALSE(night.contains(59));
+  EXPECT_TRUE(night.contains(60));
+  EXPECT_TRUE(night.contains(299));
+  EXPECT_FALSE(night.contains(300));
+  const auto wrap = parseScheduleWindow("22:00-02:00");
+  EXPECT_TRUE(wrap.contains(22 * 60));
+  EXPECT_TRUE(wrap.contains(23 * 60 + 59));
+  EXPECT_TRUE(wrap.contains(0));
+  EXPECT_TRUE(wrap.contains(119));
+  EXPECT_FALSE(wrap.contains(120));
+  EXPECT_FALSE(wrap.contains(21 * 60 + 59));
+  EXPECT_TRUE(parseScheduleWindow("immediate").contains(12 * 60));
+  EXPECT_EQ(parseScheduleWindow("20:00-24:00").end_min, 0);
+  EXPECT_TRUE(parseScheduleWindow("20:00-24:00").contains(23 * 60 + 59));
+}
+
+TEST(Config, LiveKeysApplyAndOthersAreReported) {
+  DaemonConfig running = parseConfig("", "a.toml");
+  const DaemonConfig fresh = parseConfig(
+      "[jobs]\nschedule = \"immediate\"\n[camera]\nbackend = \"sim\"\n[session]\nmax_duration_s "
+      "= 60\n",
+      "b.toml");
+  const std::string restart = armcap::daemon::applyLiveKeys(running, fresh);
+  EXPECT_TRUE(running.jobs.window.immediate);
+  EXPECT_DOUBLE_EQ(running.session.maxDuration_s, 60);
+  EXPECT_EQ(running.camera.backend, "openni2");  // needs a restart
+  EXPECT_EQ(restart, "[camera]");
+}
