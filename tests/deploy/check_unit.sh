@@ -1,0 +1,29 @@
+#!/usr/bin/env bash
+# Checks deploy/systemd/armcapd.service: `systemd-analyze verify` (with ExecStart pointing at
+# the built daemon, since verify checks that the binary exists) and the exposure score of
+# `systemd-analyze security --offline=true` at or below 2.0 ("OK").
+# Usage: check_unit.sh UNIT_TEMPLATE ARMCAPD_BINARY
+set -euo pipefail
+template=$1
+binary=$2
+work=$(mktemp -d)
+trap 'rm -rf "$work"' EXIT
+
+sed "s|@ARMCAPD_PATH@|$binary|" "$template" > "$work/armcapd.service"
+# verify also wants the units named in After=/Wants= to exist; on a build machine they may
+# not, so only the unit's own errors count (lines naming armcapd.service).
+out=$(systemd-analyze verify "$work/armcapd.service" 2>&1 || true)
+if echo "$out" | grep -E "armcapd.service" | grep -vE "Unit .* not found|Failed to create .*\.target|Failed to start transaction" ; then
+  echo "systemd-analyze verify found problems in armcapd.service:" >&2
+  echo "$out" >&2
+  exit 1
+fi
+echo "verify: ok"
+
+# --threshold takes ten times the score: 20 = exposure 2.0.
+systemd-analyze security --offline=true --threshold=20 "$work/armcapd.service" > "$work/security.txt" 2>&1 || {
+  cat "$work/security.txt" >&2
+  echo "exposure above 2.0" >&2
+  exit 1
+}
+grep "Overall exposure level" "$work/security.txt"
