@@ -21,6 +21,15 @@ namespace armcap::algo {
 //   P4 = −l1·R_sh·Y,  P5 = P4 + l2·(s4·R_sh·X − c4·R_sh·Y)          (kinematics.md)
 // A Jacobian column of a hinge is axis × (point − joint centre). Everything is closed form
 // on the stack: the IK calls this millions of times.
+//
+// The same chain as a standard Denavit-Hartenberg table (T_i = Rz(θi + offset)·Tz(d)·
+// Tx(a)·Rx(α), base frame = B), checked against these equations in kinematics_test.cpp:
+//
+//   i | θ offset | d    | a  | α     | frame i origin
+//   1 | +90°     | 0    | 0  | −90°  | shoulder
+//   2 | +90°     | 0    | 0  | +90°  | shoulder
+//   3 | −90°     | −l1  | 0  | +90°  | P4 (frame 3 axes = R_sh)
+//   4 | −90°     | 0    | l2 | 0     | P5
 
 namespace {
 

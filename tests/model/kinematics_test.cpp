@@ -5,6 +5,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <random>
 
 namespace armcap::algo {
 namespace {
@@ -136,6 +137,62 @@ TEST(ForwardKinematicsJacobian, ShoulderRotationIsUnobservableWithTheElbowStraig
   for (int axis = 0; axis < 3; ++axis) {
     EXPECT_NEAR(j.elbow[4 * axis + 2], 0.0, 1e-15);
     EXPECT_NEAR(j.hand[4 * axis + 2], 0.0, 1e-15);
+  }
+}
+
+}  // namespace
+}  // namespace armcap::algo
+
+namespace armcap::algo {
+namespace {
+
+// The Denavit-Hartenberg table (standard convention, T_i = Rz(θ_i + offset)·Tz(d)·Tx(a)·Rx(α))
+// documented in arm_model.cpp, evaluated as 4x4 products: it must give the same P4, P5.
+struct DhRow {
+  double offsetDeg, d, a, alphaDeg;
+};
+
+using Transform = std::array<std::array<double, 4>, 4>;
+
+Transform dhTransform(double theta, double d, double a, double alpha) {
+  const double ct = std::cos(theta), st = std::sin(theta), ca = std::cos(alpha),
+               sa = std::sin(alpha);
+  return {{{ct, -st * ca, st * sa, a * ct},
+           {st, ct * ca, -ct * sa, a * st},
+           {0, sa, ca, d},
+           {0, 0, 0, 1}}};
+}
+
+Transform multiply(const Transform& x, const Transform& y) {
+  Transform out{};
+  for (int i = 0; i < 4; ++i)
+    for (int j = 0; j < 4; ++j)
+      for (int k = 0; k < 4; ++k) out[i][j] += x[i][k] * y[k][j];
+  return out;
+}
+
+TEST(ForwardKinematics, DenavitHartenbergTableReproducesTheEquations) {
+  const ArmLengths lengths{0.30, 0.35};
+  const DhRow table[4] = {
+      {90, 0, 0, -90},
+      {90, 0, 0, 90},
+      {-90, -lengths.upperArm_m, 0, 90},
+      {-90, 0, lengths.forearm_m, 0},
+  };
+  std::mt19937 rng(3);
+  std::uniform_real_distribution<double> angle(-kPi, kPi);
+  for (int trial = 0; trial < 50; ++trial) {
+    const JointAngles theta{angle(rng), angle(rng), angle(rng), angle(rng)};
+    Transform t{{{1, 0, 0, 0}, {0, 1, 0, 0}, {0, 0, 1, 0}, {0, 0, 0, 1}}};
+    Vec3 origins[4];
+    for (int i = 0; i < 4; ++i) {
+      t = multiply(t, dhTransform(theta[i] + deg2rad(table[i].offsetDeg), table[i].d, table[i].a,
+                                  deg2rad(table[i].alphaDeg)));
+      origins[i] = {t[0][3], t[1][3], t[2][3]};
+    }
+    const ArmPoints p = forwardKinematics(theta, lengths, Side::Right);
+    expectNear(origins[2], p.elbow, 1e-12, "DH frame 3 origin = P4");
+    expectNear(origins[3], p.hand, 1e-12, "DH frame 4 origin = P5");
   }
 }
 
