@@ -71,7 +71,7 @@ struct TorqueDerivatives {
 };
 
 /// inverseDynamics() and its derivatives. dΓ/dq and dΓ/dqd are central finite differences
-/// (step 1e-6 rad resp. rad/s; 16 extra Newton–Euler passes, about 1 µs), accurate to about
+/// (step 1e-6 rad resp. rad/s; 20 Newton–Euler passes, about 4 µs (bench_model)), accurate to about
 /// 1e-7 N·m/rad; dΓ/dqdd is exact since Γ is linear in qdd.
 JointAngles inverseDynamics(const ArmInertia& inertia, const JointAngles& q, const JointAngles& qd,
                             const JointAngles& qdd, Side side, TorqueDerivatives& derivatives);
