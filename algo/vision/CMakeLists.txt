@@ -1,1 +1,5 @@
-# algo/vision: see algo/CMakeLists.txt
+# algo/vision: ArUco detection, KLT tracking and depth lifting (paper II.B).
+# OpenCV stays private: the public headers use the plain views of armcap/algo/image.h.
+armcap_library(algo_vision ROOT ${ARMCAP_ALGO_INCLUDE}
+  SOURCES aruco_detector.cpp tracker.cpp depth_lifting.cpp
+  PRIVATE opencv_core opencv_imgproc opencv_video opencv_calib3d opencv_aruco)

@@ -1,1 +1,8 @@
-# tests/vision: see tests/CMakeLists.txt
+# tests/vision: marker detection, tracking and depth lifting (algo_vision).
+add_library(vision_synthetic_scene STATIC synthetic_scene.cpp)
+target_include_directories(vision_synthetic_scene PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(vision_synthetic_scene PUBLIC algo_vision opencv_core opencv_imgproc
+                      PRIVATE armcap_warnings)
+
+armcap_test(test_vision_tracker SOURCES test_tracker_synthetic.cpp
+  LIBS vision_synthetic_scene algo_vision opencv_core LABELS unit)
