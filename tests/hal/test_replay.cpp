@@ -1,0 +1,492 @@
+// CameraReplay: the real TUM frame, every malformed-recording error, pairing, pacing, callbacks.
+#include <armcap/hal/camera_replay.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <condition_variable>
+#include <filesystem>
+#include <mutex>
+#include <nlohmann/json.hpp>
+#include <opencv2/core.hpp>
+#include <opencv2/imgcodecs.hpp>
+#include <random>
+#include <set>
+
+#include "test_support.h"
+
+namespace armcap::hal {
+namespace {
+
+namespace fs = std::filesystem;
+using test::TempDir;
+using test::writeText;
+
+const std::string kTumDir = std::string(ARMCAP_TEST_DATA_DIR) + "/tum-frame";
+
+// camera.json (recording.md) from Open3D's camera_primesense.json, whose intrinsic_matrix
+// is the column-major 3x3 K = [fx 0 0; 0 fy 0; cx cy 1] read by columns.
+std::string cameraJsonFromOpen3d(const std::string& path) {
+  const nlohmann::json open3d = nlohmann::json::parse(test::readText(path));
+  const auto& k = open3d.at("intrinsic_matrix");
+  nlohmann::json camera = {{"width", open3d.at("width")},
+                           {"height", open3d.at("height")},
+                           {"fx", k.at(0)},
+                           {"fy", k.at(4)},
+                           {"cx", k.at(6)},
+                           {"cy", k.at(7)},
+                           {"depth_factor", 5000}};
+  return camera.dump();
+}
+
+// A recording of the real TUM frame: one line in each index around the copied PNGs.
+void makeTumRecording(const TempDir& dir) {
+  fs::create_directories(dir.path() / "rgb");
+  fs::create_directories(dir.path() / "depth");
+  fs::copy_file(kTumDir + "/TUM_color.png", dir / "rgb/1305031102.175304.png");
+  fs::copy_file(kTumDir + "/TUM_depth.png", dir / "depth/1305031102.160407.png");
+  writeText(dir / "rgb.txt", "# color images\n1305031102.175304 rgb/1305031102.175304.png\n");
+  writeText(dir / "depth.txt", "# depth maps\n1305031102.160407 depth/1305031102.160407.png\n");
+  writeText(dir / "camera.json", cameraJsonFromOpen3d(kTumDir + "/camera_primesense.json"));
+}
+
+TEST(ReplayTum, RealFrameDecodesWithTumDepthFactor) {
+  TempDir dir;
+  makeTumRecording(dir);
+  CameraReplay replay({dir.str()});
+  ASSERT_TRUE(replay.open()) << replay.lastError().message();
+  EXPECT_EQ(replay.info().backend, "replay");
+  EXPECT_EQ(replay.info().intrinsics.width, 640);
+  EXPECT_DOUBLE_EQ(replay.info().intrinsics.fx, 525.0);
+  EXPECT_DOUBLE_EQ(replay.info().intrinsics.cx, 319.5);
+  EXPECT_DOUBLE_EQ(replay.info().depthFactor, 5000);
+  EXPECT_EQ(replay.frameCount(), 1u);
+  EXPECT_EQ(replay.pairedFrameCount(), 1u);  // 14.9 ms apart: within 20 ms
+  ASSERT_TRUE(replay.start());
+
+  Frame frame;
+  ASSERT_EQ(replay.read(frame, 1000), ReadStatus::Frame) << replay.lastError().message();
+  EXPECT_EQ(frame.number, 0u);
+  EXPECT_DOUBLE_EQ(frame.deviceTime_s, 1305031102.175304);
+  ASSERT_EQ(frame.width, 640);
+  ASSERT_EQ(frame.height, 480);
+  ASSERT_EQ(frame.colorBgr.size(), 640u * 480 * 3);
+  ASSERT_TRUE(frame.hasDepth());
+  EXPECT_EQ(frame.depthFactor, 5000);
+
+  // Reference values from /usr/bin/python3 cv2.imread(..., IMREAD_UNCHANGED) of the PNGs.
+  struct Pixel {
+    int x, y;
+    uint16_t raw;
+    double z_m;
+    uint8_t b, g, r;
+  };
+  const Pixel pixels[] = {{320, 240, 10920, 2.184, 250, 252, 252},
+                          {100, 100, 11205, 2.241, 109, 116, 97},
+                          {600, 400, 11825, 2.365, 146, 130, 127},
+                          {10, 470, 10580, 2.116, 109, 121, 120}};
+  for (const Pixel& p : pixels) {
+    const std::size_t i = static_cast<std::size_t>(p.y) * 640 + p.x;
+    EXPECT_EQ(frame.depth[i], p.raw) << p.x << "," << p.y;
+    EXPECT_NEAR(frame.depth[i] / frame.depthFactor, p.z_m, 1e-9);
+    EXPECT_EQ(frame.colorBgr[3 * i + 0], p.b);
+    EXPECT_EQ(frame.colorBgr[3 * i + 1], p.g);
+    EXPECT_EQ(frame.colorBgr[3 * i + 2], p.r);
+  }
+  // tests/data/tum-frame/README.txt: about 81% valid, 1.46-9.33 m, 174 distinct values.
+  std::size_t valid = 0;
+  uint16_t lowest = UINT16_MAX, highest = 0;
+  std::set<uint16_t> distinct;
+  for (uint16_t d : frame.depth) {
+    if (d == 0) continue;
+    ++valid;
+    lowest = std::min(lowest, d);
+    highest = std::max(highest, d);
+    distinct.insert(d);
+  }
+  EXPECT_NEAR(static_cast<double>(valid) / frame.depth.size(), 0.8081, 0.0005);
+  EXPECT_NEAR(lowest / 5000.0, 1.464, 1e-9);
+  EXPECT_NEAR(highest / 5000.0, 9.331, 1e-9);
+  EXPECT_EQ(distinct.size(), 174u);
+
+  EXPECT_EQ(replay.read(frame, 1000), ReadStatus::EndOfStream);
+  EXPECT_EQ(replay.read(frame, 1000), ReadStatus::EndOfStream);
+  EXPECT_TRUE(replay.lastError());
+}
+
+TEST(ReplayTum, JpegColourIsAccepted) {
+  TempDir dir;
+  makeTumRecording(dir);
+  const cv::Mat color = cv::imread(kTumDir + "/TUM_color.png", cv::IMREAD_UNCHANGED);
+  ASSERT_TRUE(cv::imwrite(dir / "rgb/0.jpg", color, {cv::IMWRITE_JPEG_QUALITY, 95}));
+  writeText(dir / "rgb.txt", "1305031102.175304 rgb/0.jpg\n");
+  CameraReplay replay({dir.str()});
+  ASSERT_TRUE(replay.open());
+  ASSERT_TRUE(replay.start());
+  Frame frame;
+  ASSERT_EQ(replay.read(frame, 0), ReadStatus::Frame) << replay.lastError().message();
+  // JPEG is lossy: the centre pixel stays within a few levels of the PNG's (250,252,252).
+  const std::size_t i = 240 * 640 + 320;
+  EXPECT_NEAR(frame.colorBgr[3 * i], 250, 8);
+  EXPECT_NEAR(frame.colorBgr[3 * i + 2], 252, 8);
+}
+
+// A small synthetic recording written file by file (not by RecordingWriter, so that tests
+// can break it): colour i is uniform grey i, depth j holds the value 1000 + j everywhere.
+struct Synthetic {
+  int width = 8;
+  int height = 6;
+  std::vector<double> color_s;
+  std::vector<double> depth_s;
+
+  void write(const TempDir& dir) const {
+    fs::create_directories(dir.path() / "rgb");
+    fs::create_directories(dir.path() / "depth");
+    std::string rgb = "# timestamp filename\n", depth = "# timestamp filename\n";
+    for (std::size_t i = 0; i < color_s.size(); ++i) {
+      const std::string name = "rgb/" + std::to_string(i) + ".png";
+      cv::imwrite(dir / name, cv::Mat(height, width, CV_8UC3, cv::Scalar::all(double(i % 256))));
+      rgb += formatTimestamp(color_s[i]) + " " + name + "\n";
+    }
+    for (std::size_t j = 0; j < depth_s.size(); ++j) {
+      const std::string name = "depth/" + std::to_string(j) + ".png";
+      cv::imwrite(dir / name, cv::Mat(height, width, CV_16UC1, cv::Scalar(1000.0 + j)));
+      depth += formatTimestamp(depth_s[j]) + " " + name + "\n";
+    }
+    writeText(dir / "rgb.txt", rgb);
+    writeText(dir / "depth.txt", depth);
+    writeText(dir / "camera.json", test::cameraJson(width, height, 1000));
+  }
+};
+
+Synthetic regular(int frames, double interval_s) {
+  Synthetic s;
+  for (int i = 0; i < frames; ++i) {
+    s.color_s.push_back(10.0 + i * interval_s);
+    s.depth_s.push_back(10.0 + i * interval_s + 0.001);
+  }
+  return s;
+}
+
+Status openError(const TempDir& dir) {
+  CameraReplay replay({dir.str()});
+  Status status = replay.open();
+  EXPECT_FALSE(status);
+  return status;
+}
+
+TEST(ReplayErrors, MissingOrBrokenFilesAreOneLineAtOpen) {
+  {
+    TempDir dir;
+    regular(3, 0.033).write(dir);
+    fs::remove(dir / "camera.json");
+    EXPECT_EQ(openError(dir).message(), "camera.json is missing in " + dir.str() +
+                                            " (intrinsics and depth_factor are required)");
+  }
+  {
+    TempDir dir;
+    regular(3, 0.033).write(dir);
+    writeText(dir / "camera.json", R"({"width": 8, "height": 6, "fx": 5, "fy": 5, "cx": 4})");
+    EXPECT_EQ(openError(dir).message(), (dir / "camera.json") + ": missing required key \"cy\"");
+  }
+  {
+    TempDir dir;
+    regular(3, 0.033).write(dir);
+    fs::remove(dir / "depth.txt");
+    EXPECT_EQ(openError(dir).message(), "depth.txt is missing in " + dir.str());
+  }
+  {
+    TempDir dir;
+    EXPECT_EQ(openError(dir).code(), ErrorCode::NotFound);
+    EXPECT_EQ(CameraReplay({dir / "nothing"}).open().message(),
+              "recording " + (dir / "nothing") + " is not a directory");
+  }
+  {
+    // The message recording.md and the brief give as the example, word for word.
+    TempDir dir;
+    regular(12, 0.033).write(dir);
+    std::string rgb = "# colour\n";
+    for (int i = 1; i <= 10; ++i)  // lines 2-11
+      rgb += formatTimestamp(i * 0.033) + " rgb/" + std::to_string(i - 1) + ".png\n";
+    rgb += "0.400000 rgb/0001.png\n";  // line 12: no such file
+    writeText(dir / "rgb.txt", rgb);
+    const Status status = openError(dir);
+    EXPECT_EQ(status.code(), ErrorCode::NotFound);
+    EXPECT_EQ(status.message(), "file rgb/0001.png listed in rgb.txt:12 does not exist");
+  }
+  {
+    TempDir dir;
+    regular(3, 0.033).write(dir);
+    writeText(dir / "depth.txt", "10.001 depth/0.png\n10.001 depth/1.png\n");
+    EXPECT_EQ(openError(dir).message(),
+              "depth.txt:2: timestamp 10.001 s does not increase (line 1 has 10.001000 s)");
+  }
+  {
+    TempDir dir;
+    regular(3, 0.033).write(dir);
+    writeText(dir / "rgb.txt", "10.0 rgb/0.png\n10.03");  // cut off mid-write
+    EXPECT_EQ(openError(dir).message(),
+              "rgb.txt:2: expected \"<timestamp_s> <path>\", found 1 field (truncated line?)");
+  }
+  {
+    TempDir dir;
+    regular(3, 0.033).write(dir);
+    writeText(dir / "rgb.txt", "# nothing recorded\n");
+    EXPECT_EQ(openError(dir).message(), "rgb.txt lists no frames");
+  }
+}
+
+// Replaces one image of a valid recording and returns what read() said about it.
+std::string readErrorAfter(const std::function<void(const TempDir&)>& breakIt,
+                           std::size_t* framesBefore = nullptr) {
+  TempDir dir;
+  regular(3, 0.033).write(dir);
+  breakIt(dir);
+  CameraReplay replay({dir.str()});
+  Status opened = replay.open();
+  if (!opened) return "open failed: " + opened.message();
+  replay.start();
+  Frame frame;
+  std::size_t frames = 0;
+  ReadStatus status;
+  while ((status = replay.read(frame, 0)) == ReadStatus::Frame) ++frames;
+  if (framesBefore) *framesBefore = frames;
+  if (status != ReadStatus::Error) return "no error";
+  EXPECT_EQ(replay.read(frame, 0), ReadStatus::Error) << "an error must stay";
+  EXPECT_EQ(replay.position(), frames);
+  return replay.lastError().message();
+}
+
+TEST(ReplayErrors, ImageProblemsAreReportedByRead) {
+  std::size_t before = 99;
+  EXPECT_EQ(readErrorAfter(
+                [](const TempDir& d) {
+                  cv::imwrite(d / "rgb/1.png", cv::Mat(6, 8, CV_16UC3, cv::Scalar::all(7)));
+                },
+                &before),
+            "rgb/1.png (rgb.txt:3): is 16-bit 3-channel, expected 8-bit 3-channel colour");
+  EXPECT_EQ(before, 1u);  // frame 0 came through first
+  EXPECT_EQ(readErrorAfter([](const TempDir& d) {
+              cv::imwrite(d / "rgb/0.png", cv::Mat(6, 8, CV_8UC1, cv::Scalar(7)));
+            }),
+            "rgb/0.png (rgb.txt:2): is 8-bit 1-channel, expected 8-bit 3-channel colour");
+  EXPECT_EQ(readErrorAfter([](const TempDir& d) {
+              cv::imwrite(d / "depth/2.png", cv::Mat(6, 8, CV_8UC1, cv::Scalar(7)));
+            }),
+            "depth/2.png (depth.txt:4): is 8-bit 1-channel, expected 16-bit 1-channel depth");
+  EXPECT_EQ(readErrorAfter([](const TempDir& d) {
+              cv::imwrite(d / "depth/0.png", cv::Mat(3, 4, CV_16UC1, cv::Scalar(7)));
+            }),
+            "depth/0.png (depth.txt:2): is 4x3, camera.json says 8x6");
+  EXPECT_EQ(readErrorAfter([](const TempDir& d) {
+              const std::string png = test::readText(d / "rgb/1.png");
+              writeText(d / "rgb/1.png", png.substr(0, png.size() / 2));  // truncated
+            }),
+            "rgb/1.png (rgb.txt:3): cannot be decoded as an image (missing, truncated or not "
+            "PNG/JPEG)");
+  EXPECT_EQ(readErrorAfter([](const TempDir& d) { writeText(d / "rgb/2.png", "hello"); }),
+            "rgb/2.png (rgb.txt:4): cannot be decoded as an image (missing, truncated or not "
+            "PNG/JPEG)");
+}
+
+TEST(ReplayLifecycle, WrongStateCallsFailCleanlyAndStartRewinds) {
+  TempDir dir;
+  regular(2, 0.033).write(dir);
+  CameraReplay replay({dir.str()});
+  EXPECT_EQ(replay.start().code(), ErrorCode::InvalidState);
+  ASSERT_TRUE(replay.open());
+  EXPECT_EQ(replay.open().code(), ErrorCode::InvalidState);
+  Frame frame;
+  EXPECT_EQ(replay.read(frame, 0), ReadStatus::Error);
+  EXPECT_EQ(replay.lastError().code(), ErrorCode::InvalidState);
+  ASSERT_TRUE(replay.start());
+  EXPECT_EQ(replay.start().code(), ErrorCode::InvalidState);
+  ASSERT_EQ(replay.read(frame, 0), ReadStatus::Frame);
+  ASSERT_EQ(replay.read(frame, 0), ReadStatus::Frame);
+  EXPECT_EQ(frame.number, 1u);
+  EXPECT_EQ(replay.read(frame, 0), ReadStatus::EndOfStream);
+  replay.stop();
+  ASSERT_TRUE(replay.start());  // rewinds
+  ASSERT_EQ(replay.read(frame, 0), ReadStatus::Frame);
+  EXPECT_EQ(frame.number, 0u);
+  EXPECT_DOUBLE_EQ(frame.deviceTime_s, 10.0);
+  replay.close();
+  replay.close();  // idempotent
+  EXPECT_EQ(replay.frameCount(), 0u);
+}
+
+TEST(ReplayPairing, JitteredTimestampsPairLikeAssociatePy) {
+  // A Kinect's streams: ~30 Hz with 5 ms jitter, dropped frames, depth offset by 8 ms.
+  std::mt19937 rng(11);
+  std::normal_distribution<double> jitter(0, 0.005);
+  std::uniform_real_distribution<double> unit(0, 1);
+  Synthetic s;
+  double tc = 100.0, td = 100.008;
+  for (int i = 0; i < 90; ++i) {
+    tc += 1.0 / 30 + jitter(rng);
+    td += 1.0 / 30 + jitter(rng);
+    if (unit(rng) > 0.1) s.color_s.push_back(std::round(tc * 1e6) / 1e6);
+    if (unit(rng) > 0.1) s.depth_s.push_back(std::round(td * 1e6) / 1e6);
+  }
+  TempDir dir;
+  s.write(dir);
+  CameraReplay replay({dir.str()});
+  ASSERT_TRUE(replay.open()) << replay.lastError().message();
+  ASSERT_TRUE(replay.start());
+  const std::vector<FramePair> expected = associateFrames(s.color_s, s.depth_s, 0.02);
+
+  Frame frame;
+  std::size_t i = 0, paired = 0;
+  while (replay.read(frame, 0) == ReadStatus::Frame) {
+    ASSERT_LT(i, s.color_s.size());
+    EXPECT_DOUBLE_EQ(frame.deviceTime_s, s.color_s[i]);  // the recording's own timestamps
+    EXPECT_EQ(frame.colorBgr[0], i % 256);
+    ASSERT_EQ(frame.hasDepth(), expected[i].depth.has_value()) << "colour " << i;
+    if (frame.hasDepth()) {
+      const std::size_t j = frame.depth[0] - 1000u;  // depth j holds 1000 + j
+      EXPECT_EQ(j, *expected[i].depth);
+      EXPECT_LT(std::fabs(s.depth_s[j] - s.color_s[i]), 0.02);
+      ++paired;
+    }
+    ++i;
+  }
+  EXPECT_EQ(i, s.color_s.size());
+  EXPECT_EQ(paired, replay.pairedFrameCount());
+  EXPECT_GT(paired, i / 2);
+  EXPECT_LT(paired, i);  // some colour frames lost their depth partner: kept without depth
+}
+
+TEST(ReplayPairing, WiderGapPairsMore) {
+  Synthetic s;
+  s.color_s = {1.0, 2.0};
+  s.depth_s = {1.03, 2.01};
+  TempDir dir;
+  s.write(dir);
+  CameraReplay narrow({dir.str()});
+  ASSERT_TRUE(narrow.open());
+  EXPECT_EQ(narrow.pairedFrameCount(), 1u);
+  CameraReplay wide({dir.str(), false, 0.05});
+  ASSERT_TRUE(wide.open());
+  EXPECT_EQ(wide.pairedFrameCount(), 2u);
+}
+
+TEST(ReplayRealTime, FramesArriveAtThePaceOfTheirTimestamps) {
+  // 8 frames, 40 ms apart, with one 200 ms hole (a dropped stretch): 0.48 s of recording.
+  Synthetic s;
+  for (int i = 0; i < 8; ++i) s.color_s.push_back(5.0 + i * 0.04 + (i >= 4 ? 0.2 : 0.0));
+  TempDir dir;
+  s.write(dir);
+  CameraReplay replay({dir.str(), true});
+  ASSERT_TRUE(replay.open());
+  const double start_s = monotonicNow_s();
+  ASSERT_TRUE(replay.start());
+  Frame frame;
+  std::vector<double> host_s;
+  int timeouts = 0;
+  for (;;) {
+    const ReadStatus status = replay.read(frame, 30);
+    if (status == ReadStatus::Timeout) {
+      ++timeouts;
+      continue;
+    }
+    if (status != ReadStatus::Frame) break;
+    host_s.push_back(frame.hostMonotonic_s);
+    EXPECT_DOUBLE_EQ(frame.deviceTime_s, s.color_s[host_s.size() - 1]);
+  }
+  ASSERT_EQ(host_s.size(), 8u);
+  EXPECT_TRUE(std::is_sorted(host_s.begin(), host_s.end()));
+  // Approximate only (shared 2-core machine): never early, not absurdly late.
+  EXPECT_GE(host_s.back() - start_s, 0.48 - 0.005);
+  EXPECT_LT(host_s.back() - start_s, 0.48 + 2.0);
+  EXPECT_GE(host_s[4] - host_s[3], 0.24 - 0.005);  // the hole is honoured
+  EXPECT_GE(timeouts, 1);                          // a 240 ms wait with 30 ms timeouts
+}
+
+TEST(ReplayRealTime, AsFastAsPossibleDoesNotWait) {
+  Synthetic s;
+  for (int i = 0; i < 5; ++i) s.color_s.push_back(i * 10.0);  // 40 s of recording
+  TempDir dir;
+  s.write(dir);
+  CameraReplay replay({dir.str()});
+  ASSERT_TRUE(replay.open());
+  ASSERT_TRUE(replay.start());
+  const double start_s = monotonicNow_s();
+  Frame frame;
+  int frames = 0;
+  while (replay.read(frame, 1) == ReadStatus::Frame) ++frames;
+  EXPECT_EQ(frames, 5);
+  EXPECT_LT(monotonicNow_s() - start_s, 5.0);
+}
+
+// Collects callback-mode deliveries until the one closing event.
+struct Collector {
+  std::mutex mutex;
+  std::condition_variable done;
+  std::vector<double> times_s;
+  std::vector<uint64_t> numbers;
+  std::optional<CameraEvent> event;
+  std::string detail;
+
+  bool waitForEvent() {
+    std::unique_lock<std::mutex> lock(mutex);
+    return done.wait_for(lock, std::chrono::seconds(20), [&] { return event.has_value(); });
+  }
+};
+
+TEST(ReplayCallback, DeliversEveryFrameThenEndOfStream) {
+  TempDir dir;
+  regular(20, 0.01).write(dir);
+  CameraReplay replay({dir.str(), true});
+  ASSERT_TRUE(replay.open());
+  Collector c;
+  ASSERT_TRUE(replay.startDelivery(
+      [&](const Frame& f) {
+        std::lock_guard<std::mutex> lock(c.mutex);
+        c.times_s.push_back(f.deviceTime_s);
+        c.numbers.push_back(f.number);
+      },
+      [&](CameraEvent e, const std::string& detail) {
+        std::lock_guard<std::mutex> lock(c.mutex);
+        c.event = e;
+        c.detail = detail;
+        c.done.notify_all();
+      }));
+  ASSERT_TRUE(c.waitForEvent());
+  replay.stopDelivery();
+  EXPECT_EQ(*c.event, CameraEvent::EndOfStream);
+  ASSERT_EQ(c.times_s.size(), 20u);
+  for (std::size_t i = 0; i < 20; ++i) {
+    EXPECT_EQ(c.numbers[i], i);
+    EXPECT_DOUBLE_EQ(c.times_s[i], 10.0 + i * 0.01);
+  }
+}
+
+TEST(ReplayCallback, BrokenImageEndsWithAnErrorEvent) {
+  TempDir dir;
+  regular(4, 0.01).write(dir);
+  writeText(dir / "depth/2.png", "not a png");
+  CameraReplay replay({dir.str()});
+  ASSERT_TRUE(replay.open());
+  Collector c;
+  ASSERT_TRUE(replay.startDelivery(
+      [&](const Frame& f) {
+        std::lock_guard<std::mutex> lock(c.mutex);
+        c.times_s.push_back(f.deviceTime_s);
+      },
+      [&](CameraEvent e, const std::string& detail) {
+        std::lock_guard<std::mutex> lock(c.mutex);
+        c.event = e;
+        c.detail = detail;
+        c.done.notify_all();
+      }));
+  ASSERT_TRUE(c.waitForEvent());
+  replay.stopDelivery();
+  EXPECT_EQ(*c.event, CameraEvent::Error);
+  EXPECT_EQ(c.times_s.size(), 2u);
+  EXPECT_EQ(c.detail,
+            "depth/2.png (depth.txt:4): cannot be decoded as an image (missing, truncated or not "
+            "PNG/JPEG)");
+}
+
+}  // namespace
+}  // namespace armcap::hal
