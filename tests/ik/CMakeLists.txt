@@ -1,1 +1,2 @@
-# tests/ik: see tests/CMakeLists.txt
+# tests/ik: the constrained IK (algo_ik) and the trajectory stage (daemon_pipeline).
+armcap_test(test_ik_roundtrip SOURCES test_ik_roundtrip.cpp LIBS algo_ik LABELS unit TIMEOUT 120)

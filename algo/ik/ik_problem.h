@@ -1,0 +1,104 @@
+// Internal to algo_ik: the IK problem of ik.h prepared for solving (terms, weights, pins).
+#pragma once
+
+#include <armcap/algo/dynamics.h>
+#include <armcap/algo/ik.h>
+
+#include <cstddef>
+#include <cstdint>
+#include <vector>
+
+namespace armcap::algo::ik_detail {
+
+inline constexpr std::size_t kNone = static_cast<std::size_t>(-1);
+
+/// Pin (4a)/(4b): the model position of `marker` at sample `pinned` must equal the one of
+/// the same marker at sample `source` (the last sample before / first after an occlusion).
+struct Pin {
+  std::size_t pinned = kNone;
+  std::size_t source = kNone;
+  bool hand = false;  ///< false: elbow P4 (4a, 4b); true: hand P5 (the mirror case)
+};
+
+/// Everything the cost and constraint evaluations need, built once per solve.
+struct Problem {
+  IkSettings settings;
+  ArmInertia inertia;
+  std::size_t n = 0;
+  std::vector<double> time_s;
+  std::vector<Vec3> elbowRel_m;  ///< Mk1 − Mk3, NaN when missing
+  std::vector<Vec3> handRel_m;   ///< Mk2 − Mk3, NaN when missing
+  std::vector<std::uint16_t> flags;
+  std::vector<char> solvable;  ///< enough is known to estimate θ at this sample
+  double elbowWeight = 0.0;    ///< α / ΔM1 of cost (1)
+  double handWeight = 0.0;     ///< β / ΔM2 of cost (1)
+  double elbowRange_m = 0.0, handRange_m = 0.0;
+  double velocityLimit_radps = 0.0;     ///< (2c) in use
+  JointAngles range_rad{};              ///< θmax − θmin, normalises cost (3)
+  std::vector<JointAngles> postureRef;  ///< θref of cost (3); valid where hasRef
+  std::vector<char> hasRef;
+  std::vector<Pin> pins;
+  std::vector<std::vector<std::size_t>> pinsOf;  ///< pins each sample takes part in
+  std::vector<IkOcclusion> occlusions;
+
+  /// Weight of the regularity term between samples t−1 and t (0 if either is unsolvable).
+  double smoothWeight(std::size_t t) const;
+  /// Velocity bound (rad) on |θ(t) − θ(t−1)|.
+  double maxStep_rad(std::size_t t) const {
+    return velocityLimit_radps * (time_s[t] - time_s[t - 1]);
+  }
+  /// Samples t−1, t, t+1 all solvable: the torque (2b) of t is defined.
+  bool hasTorque(std::size_t t) const {
+    return t > 0 && t + 1 < n && solvable[t - 1] && solvable[t] && solvable[t + 1];
+  }
+};
+
+/// Validates input and settings (std::invalid_argument) and fills the problem: relative
+/// positions, shoulder bridging, ΔM, flags, occlusion segments and pins. Posture
+/// references are set later (updatePostureReferences) once θ is known around occlusions.
+Problem prepareProblem(const IkInput& input, const IkSettings& settings);
+
+/// θref of cost (3) for occluded samples: the estimate just before the occlusion (the
+/// paper's θ_oc) blended linearly in time towards the estimate just after it.
+void updatePostureReferences(Problem& problem, const std::vector<JointAngles>& theta);
+
+/// Marker cost (1) of one sample (unnormalised), gradient added to grad if not null.
+double markerTerm(const Problem& p, std::size_t t, const JointAngles& theta, double* grad);
+/// Posture term of cost (3) of one sample.
+double postureTerm(const Problem& p, std::size_t t, const JointAngles& theta, double* grad);
+/// Pin term (4a/4b) between model points: weight · |a − b|² / l², gradient wrt a if asked.
+double pinTerm(const Problem& p, const Pin& pin, const Vec3& a, const Vec3& b,
+               const std::array<double, 12>* jacA, double* gradA);
+/// Model point of a pin's marker and its Jacobian.
+Vec3 pinPoint(const Problem& p, const Pin& pin, const JointAngles& theta,
+              std::array<double, 12>* jacobian);
+
+/// The whole objective (unnormalised sum; J = sum / n) and its parts.
+struct ObjectiveParts {
+  double marker = 0.0, smooth = 0.0, posture = 0.0, pin = 0.0;
+  double total() const { return marker + smooth + posture + pin; }
+};
+ObjectiveParts objective(const Problem& p, const std::vector<JointAngles>& theta);
+
+/// θ̇ and θ̈ of sample t by central differences (hasTorque(t) must hold), and the torque (2b).
+void finiteDifferences(const Problem& p, const std::vector<JointAngles>& theta, std::size_t t,
+                       JointAngles& qd, JointAngles& qdd);
+JointAngles torqueAt(const Problem& p, const std::vector<JointAngles>& theta, std::size_t t);
+
+/// Largest joint velocity the data itself needs (rad/s): least-squares slopes over 7
+/// fully observed samples of the per-sample fit, θ3 left out where it is unobservable or
+/// near gimbal. Noise-robust enough to tell a fast movement from jitter.
+double fastestMovement_radps(const Problem& p, const std::vector<JointAngles>& theta);
+
+/// Fills samples (angles, model points, residuals, torques, flags) and the report
+/// statistics from the final trajectory; per-sample statuses come from the solver.
+void finalizeResult(const Problem& p, const std::vector<JointAngles>& theta,
+                    const std::vector<IkStatus>& sampleStatus, IkResult& result);
+
+/// Worst of two statuses (Converged < ConvergedRoundoff < MaxIterations < Infeasible < Failed).
+IkStatus worse(IkStatus a, IkStatus b);
+
+/// Analytic inverse with the settings' lengths and side (see ik.h).
+JointAngles analyticSeed(const Problem& p, std::size_t t, const JointAngles* previous);
+
+}  // namespace armcap::algo::ik_detail

@@ -1,0 +1,611 @@
+// SLSQP (NLopt) solution of the IK of ik.h in linear time: per-sample sweeps + windows.
+//
+// Why not one SLSQP over the whole trajectory, as the paper does: its dense QP subproblem
+// makes each iteration cubic in the 4N variables (N = 100: 10-15 s; N = 300: minutes).
+// Cost (1), cost (3) and constraint (2a) are sums / boxes of per-sample terms; only the
+// temporal regularity, the pins (4a, 4b), the velocity limit (2c, a difference of neighbours)
+// and the torque limit (2b, a 3-sample stencil) couple samples. So:
+//   1. A causal pass: each sample alone (4 variables, SLSQP, analytic gradients from the
+//      Jacobians of arm_model.h), warm-started from the previous sample, regularised towards
+//      it, with (2a) as bounds and no (2c). Its velocities tell whether the movement itself
+//      is faster than θ̇max (then the limit is raised and the report says so).
+//   2. Gauss–Seidel sweeps, alternately forward and backward: each sample re-solved with
+//      both neighbours fixed, so the regularity, the pins and (2c) (as a box around each
+//      neighbour) are exact for it. Only samples whose neighbourhood changed are re-solved.
+//      Sweeping converges to the joint optimum where the coupling constraints are inactive.
+//   3. Where (2c) is active or (2b) close to its limit, moving one sample at a time can stall,
+//      so overlapping windows of W samples (default 10, i.e. 40 variables) are re-solved
+//      jointly by SLSQP with the samples just outside held fixed (continuity at the seams),
+//      warm-started from the sweep result. A window's result is kept only if it is feasible
+//      and not worse.
+// Work is O(N) (a bounded number of sweeps, windows only where constraints bind) and memory
+// O(N); the test "windowed vs whole" holds the result within 1% of the whole SLSQP solve.
+//
+// Constraint (2d) of the paper, (P4 + P5)² = l1 + l2, equates squared metres with metres and
+// is not what it means; its intent (constant segment lengths, Tao & Hu) holds by construction
+// here: the model has fixed l1 and l2, so |P4| = l1 and |P5 − P4| = l2 at every sample.
+#include "ik_problem.h"
+
+#include <nlopt.h>
+
+#include <algorithm>
+#include <cmath>
+#include <stdexcept>
+#include <vector>
+
+namespace armcap::algo {
+namespace {
+
+using namespace ik_detail;
+
+IkStatus statusFrom(nlopt_result r) {
+  switch (r) {
+    case NLOPT_SUCCESS:
+    case NLOPT_STOPVAL_REACHED:
+    case NLOPT_FTOL_REACHED:
+    case NLOPT_XTOL_REACHED:
+      return IkStatus::Converged;
+    case NLOPT_ROUNDOFF_LIMITED:
+      return IkStatus::ConvergedRoundoff;
+    case NLOPT_MAXEVAL_REACHED:
+    case NLOPT_MAXTIME_REACHED:
+      return IkStatus::MaxIterations;
+    default:
+      return IkStatus::Failed;
+  }
+}
+
+/// One NLopt SLSQP object, created once and reused (creation allocates).
+class Slsqp {
+ public:
+  explicit Slsqp(unsigned n) : opt_(nlopt_create(NLOPT_LD_SLSQP, n)) {}
+  ~Slsqp() { nlopt_destroy(opt_); }
+  Slsqp(const Slsqp&) = delete;
+  Slsqp& operator=(const Slsqp&) = delete;
+  nlopt_opt get() const { return opt_; }
+
+ private:
+  nlopt_opt opt_;
+};
+
+// ---- per-sample subproblem --------------------------------------------------------------
+
+struct PinTarget {
+  const Pin* pin;
+  Vec3 point;  // the partner sample's model point, fixed during this solve
+};
+
+struct SampleContext {
+  const Problem* p = nullptr;
+  std::size_t t = 0;
+  const JointAngles* prev = nullptr;
+  const JointAngles* next = nullptr;
+  double wPrev = 0.0, wNext = 0.0;
+  PinTarget targets[4] = {};
+  int targetCount = 0;
+};
+
+double sampleCost(const SampleContext& c, const double* x, double* grad) {
+  const JointAngles th{x[0], x[1], x[2], x[3]};
+  double g[4] = {0, 0, 0, 0};
+  double* gp = grad ? g : nullptr;
+  double cost = markerTerm(*c.p, c.t, th, gp) + postureTerm(*c.p, c.t, th, gp);
+  for (int i = 0; i < 4; ++i) {
+    if (c.prev) {
+      const double d = x[i] - (*c.prev)[i];
+      cost += c.wPrev * d * d;
+      g[i] += 2 * c.wPrev * d;
+    }
+    if (c.next) {
+      const double d = x[i] - (*c.next)[i];
+      cost += c.wNext * d * d;
+      g[i] += 2 * c.wNext * d;
+    }
+  }
+  for (int k = 0; k < c.targetCount; ++k) {
+    std::array<double, 12> jac;
+    const Vec3 a = pinPoint(*c.p, *c.targets[k].pin, th, &jac);
+    cost += pinTerm(*c.p, *c.targets[k].pin, a, c.targets[k].point, &jac, gp);
+  }
+  if (grad) std::copy(g, g + 4, grad);
+  return cost;
+}
+
+double sampleObjective(unsigned, const double* x, double* grad, void* data) {
+  return sampleCost(*static_cast<const SampleContext*>(data), x, grad);
+}
+
+}  // namespace
+
+// The solver state of one solveIk call.
+class IkSolver {
+ public:
+  IkSolver(Problem& p, std::vector<JointAngles>& theta, std::vector<IkStatus>& status,
+           IkReport& report)
+      : p_(p), theta_(theta), status_(status), report_(report), sample_(4) {
+    nlopt_set_ftol_rel(sample_.get(), 1e-10);
+    nlopt_set_xtol_abs1(sample_.get(), 1e-8);
+    nlopt_set_maxeval(sample_.get(), p.settings.maxIterationsPerSample);
+  }
+
+  /// Solves sample t with its neighbours fixed. causal: only the previous neighbour and no
+  /// (2c) box (pass 1); otherwise both neighbours and the (2c) box. Returns max |Δθ|.
+  double solveSample(std::size_t t, bool causal, const JointAngles& start) {
+    SampleContext c;
+    c.p = &p_;
+    c.t = t;
+    const bool prevOk = t > 0 && p_.solvable[t - 1];
+    const bool nextOk = !causal && t + 1 < p_.n && p_.solvable[t + 1];
+    double lo[4], hi[4];
+    for (int i = 0; i < 4; ++i) {
+      lo[i] = p_.settings.minAngle_rad[i];
+      hi[i] = p_.settings.maxAngle_rad[i];
+    }
+    if (prevOk) {
+      c.prev = &theta_[t - 1];
+      c.wPrev = p_.smoothWeight(t);
+      if (!causal) clampBox(lo, hi, theta_[t - 1], p_.maxStep_rad(t));
+    }
+    if (nextOk) {
+      c.next = &theta_[t + 1];
+      c.wNext = p_.smoothWeight(t + 1);
+      clampBox(lo, hi, theta_[t + 1], p_.maxStep_rad(t + 1));
+    }
+    for (std::size_t k : p_.pinsOf[t]) {
+      const Pin& pin = p_.pins[k];
+      const std::size_t other = pin.pinned == t ? pin.source : pin.pinned;
+      if (!std::isfinite(theta_[other][0]) || c.targetCount == 4) continue;
+      if (causal && other > t) continue;  // not solved yet in the causal pass
+      c.targets[c.targetCount++] = {&pin, pinPoint(p_, pin, theta_[other], nullptr)};
+    }
+    double x[4];
+    for (int i = 0; i < 4; ++i) x[i] = std::clamp(start[i], lo[i], hi[i]);
+    nlopt_set_lower_bounds(sample_.get(), lo);
+    nlopt_set_upper_bounds(sample_.get(), hi);
+    nlopt_set_min_objective(sample_.get(), sampleObjective, &c);
+    double startCost = sampleCost(c, x, nullptr);
+    double xs[4] = {x[0], x[1], x[2], x[3]};
+    double cost = 0.0;
+    const nlopt_result r = nlopt_optimize(sample_.get(), x, &cost);
+    ++report_.perSampleSolves;
+    IkStatus st = statusFrom(r);
+    if (st == IkStatus::Failed || !std::isfinite(cost) || cost > startCost) {
+      std::copy(xs, xs + 4, x);  // keep the (feasible) start
+      cost = startCost;
+    }
+    status_[t] = st;
+    lastCost_ = cost;
+    double change = 0.0;
+    for (int i = 0; i < 4; ++i) {
+      change = std::max(change, std::fabs(x[i] - theta_[t][i]));
+      theta_[t][i] = x[i];
+    }
+    return std::isfinite(change) ? change : 1.0;
+  }
+
+  double lastCost() const { return lastCost_; }
+
+  /// Re-solves samples [first, first + count) jointly (constraints 2a-2c, all terms), the
+  /// samples just outside fixed. Keeps the result only if feasible and not worse.
+  IkWindow solveWindow(std::size_t first, std::size_t count, bool includeTorque, int maxEval);
+
+  // Window evaluation (public for the NLopt callbacks).
+  struct Window {
+    IkSolver* solver;
+    std::size_t a, b;                  // free samples [a, b)
+    std::vector<std::size_t> pairs;    // t: (2c) between t − 1 and t
+    std::vector<std::size_t> torques;  // t: (2b) at t
+    std::vector<std::size_t> pins;     // pins touching the window
+  };
+  double windowCost(const Window& w, const double* x, double* grad);
+  void windowVelocity(const Window& w, const double* x, double* result, double* grad);
+  void windowTorque(const Window& w, const double* x, double* result, double* grad);
+  /// Largest (2c) violation in rad and (2b) violation in N·m over the window's constraints.
+  void windowViolation(const Window& w, double& velocity_rad, double& torque_Nm);
+
+ private:
+  static void clampBox(double* lo, double* hi, const JointAngles& neighbour, double step) {
+    for (int i = 0; i < 4; ++i) {
+      lo[i] = std::max(lo[i], neighbour[i] - step);
+      hi[i] = std::min(hi[i], neighbour[i] + step);
+      if (lo[i] > hi[i]) {  // neighbours too far apart for (2c): the windows resolve it
+        const double mid = 0.5 * (lo[i] + hi[i]);
+        lo[i] = hi[i] = mid;
+      }
+    }
+  }
+
+  Problem& p_;
+  std::vector<JointAngles>& theta_;
+  std::vector<IkStatus>& status_;
+  IkReport& report_;
+  Slsqp sample_;
+  double lastCost_ = 0.0;
+};
+
+namespace {
+
+void load(IkSolver::Window& w, std::vector<JointAngles>& theta, const double* x) {
+  for (std::size_t t = w.a; t < w.b; ++t)
+    for (int i = 0; i < 4; ++i) theta[t][i] = x[4 * (t - w.a) + i];
+}
+
+double windowObjective(unsigned, const double* x, double* grad, void* data) {
+  auto* w = static_cast<IkSolver::Window*>(data);
+  return w->solver->windowCost(*w, x, grad);
+}
+void windowVelocityConstraint(unsigned, double* result, unsigned, const double* x, double* grad,
+                              void* data) {
+  auto* w = static_cast<IkSolver::Window*>(data);
+  w->solver->windowVelocity(*w, x, result, grad);
+}
+void windowTorqueConstraint(unsigned, double* result, unsigned, const double* x, double* grad,
+                            void* data) {
+  auto* w = static_cast<IkSolver::Window*>(data);
+  w->solver->windowTorque(*w, x, result, grad);
+}
+
+}  // namespace
+
+double IkSolver::windowCost(const Window& w, const double* x, double* grad) {
+  load(const_cast<Window&>(w), theta_, x);
+  const std::size_t nv = 4 * (w.b - w.a);
+  if (grad) std::fill(grad, grad + nv, 0.0);
+  auto gradOf = [&](std::size_t t) -> double* {
+    return grad && t >= w.a && t < w.b ? grad + 4 * (t - w.a) : nullptr;
+  };
+  double cost = 0.0;
+  for (std::size_t t = w.a; t < w.b; ++t) {
+    cost += markerTerm(p_, t, theta_[t], gradOf(t));
+    cost += postureTerm(p_, t, theta_[t], gradOf(t));
+  }
+  for (std::size_t t = w.a; t <= w.b && t < p_.n; ++t) {
+    const double sw = p_.smoothWeight(t);
+    if (sw <= 0) continue;
+    double* g1 = gradOf(t);
+    double* g0 = gradOf(t - 1);
+    for (int i = 0; i < 4; ++i) {
+      const double d = theta_[t][i] - theta_[t - 1][i];
+      cost += sw * d * d;
+      if (g1) g1[i] += 2 * sw * d;
+      if (g0) g0[i] -= 2 * sw * d;
+    }
+  }
+  for (std::size_t k : w.pins) {
+    const Pin& pin = p_.pins[k];
+    std::array<double, 12> ja, jb;
+    const Vec3 pa = pinPoint(p_, pin, theta_[pin.pinned], &ja);
+    const Vec3 pb = pinPoint(p_, pin, theta_[pin.source], &jb);
+    cost += pinTerm(p_, pin, pa, pb, &ja, gradOf(pin.pinned));
+    if (double* g = gradOf(pin.source)) pinTerm(p_, pin, pb, pa, &jb, g);
+  }
+  return cost;
+}
+
+void IkSolver::windowVelocity(const Window& w, const double* x, double* result, double* grad) {
+  load(const_cast<Window&>(w), theta_, x);
+  const std::size_t nv = 4 * (w.b - w.a);
+  if (grad) std::fill(grad, grad + 8 * w.pairs.size() * nv, 0.0);
+  // Constraint (2c): ±(θ(t) − θ(t−1)) − θ̇max·dt ≤ 0, per joint.
+  for (std::size_t k = 0; k < w.pairs.size(); ++k) {
+    const std::size_t t = w.pairs[k];
+    const double step = p_.maxStep_rad(t);
+    for (int i = 0; i < 4; ++i) {
+      const double d = theta_[t][i] - theta_[t - 1][i];
+      const std::size_t row = 8 * k + 2 * i;
+      result[row] = d - step;
+      result[row + 1] = -d - step;
+      if (!grad) continue;
+      if (t >= w.a && t < w.b) {
+        grad[row * nv + 4 * (t - w.a) + i] = 1.0;
+        grad[(row + 1) * nv + 4 * (t - w.a) + i] = -1.0;
+      }
+      if (t - 1 >= w.a && t - 1 < w.b) {
+        grad[row * nv + 4 * (t - 1 - w.a) + i] = -1.0;
+        grad[(row + 1) * nv + 4 * (t - 1 - w.a) + i] = 1.0;
+      }
+    }
+  }
+}
+
+void IkSolver::windowTorque(const Window& w, const double* x, double* result, double* grad) {
+  load(const_cast<Window&>(w), theta_, x);
+  const std::size_t nv = 4 * (w.b - w.a);
+  if (grad) std::fill(grad, grad + 8 * w.torques.size() * nv, 0.0);
+  const double limit = p_.settings.maxJointTorque_Nm;
+  // Constraint (2b): ±Γ_k(θ, θ̇, θ̈) − Γmax ≤ 0 with the central differences of
+  // finiteDifferences(); chain rule through the 3-sample stencil.
+  for (std::size_t k = 0; k < w.torques.size(); ++k) {
+    const std::size_t t = w.torques[k];
+    JointAngles qd{}, qdd{};
+    finiteDifferences(p_, theta_, t, qd, qdd);
+    TorqueDerivatives d;
+    const JointAngles tau = inverseDynamics(p_.inertia, theta_[t], qd, qdd, p_.settings.side, d);
+    const double ha = p_.time_s[t] - p_.time_s[t - 1], hb = p_.time_s[t + 1] - p_.time_s[t];
+    const double s = 2.0 / (ha + hb);
+    // d(qd)/dθ and d(qdd)/dθ at samples t−1, t, t+1.
+    const double dqd[3] = {-1.0 / (ha + hb), 0.0, 1.0 / (ha + hb)};
+    const double dqdd[3] = {s / ha, -s * (1.0 / ha + 1.0 / hb), s / hb};
+    for (int j = 0; j < 4; ++j) {
+      const std::size_t row = 8 * k + 2 * j;
+      result[row] = tau[j] - limit;
+      result[row + 1] = -tau[j] - limit;
+      if (!grad) continue;
+      for (int o = 0; o < 3; ++o) {
+        const std::size_t u = t - 1 + o;
+        if (u < w.a || u >= w.b) continue;
+        for (int i = 0; i < 4; ++i) {
+          double g = dqd[o] * d.dTorque_dqd[4 * j + i] + dqdd[o] * d.dTorque_dqdd[4 * j + i];
+          if (o == 1) g += d.dTorque_dq[4 * j + i];
+          grad[row * nv + 4 * (u - w.a) + i] = g;
+          grad[(row + 1) * nv + 4 * (u - w.a) + i] = -g;
+        }
+      }
+    }
+  }
+}
+
+void IkSolver::windowViolation(const Window& w, double& velocity_rad, double& torque_Nm) {
+  velocity_rad = 0.0;
+  torque_Nm = 0.0;
+  for (std::size_t t : w.pairs)
+    for (int i = 0; i < 4; ++i)
+      velocity_rad =
+          std::max(velocity_rad, std::fabs(theta_[t][i] - theta_[t - 1][i]) - p_.maxStep_rad(t));
+  for (std::size_t t : w.torques) {
+    const JointAngles tau = torqueAt(p_, theta_, t);
+    for (int i = 0; i < 4; ++i)
+      torque_Nm = std::max(torque_Nm, std::fabs(tau[i]) - p_.settings.maxJointTorque_Nm);
+  }
+}
+
+IkWindow IkSolver::solveWindow(std::size_t first, std::size_t count, bool includeTorque,
+                               int maxEval) {
+  Window w{this, first, first + count, {}, {}, {}};
+  for (std::size_t t = std::max<std::size_t>(w.a, 1); t <= w.b && t < p_.n; ++t)
+    if (p_.solvable[t] && p_.solvable[t - 1]) w.pairs.push_back(t);
+  if (includeTorque)
+    for (std::size_t t = w.a > 0 ? w.a - 1 : 0; t <= w.b && t < p_.n; ++t)
+      if (p_.hasTorque(t)) w.torques.push_back(t);
+  for (std::size_t k = 0; k < p_.pins.size(); ++k) {
+    const Pin& pin = p_.pins[k];
+    if ((pin.pinned >= w.a && pin.pinned < w.b) || (pin.source >= w.a && pin.source < w.b))
+      w.pins.push_back(k);
+  }
+  const unsigned nv = static_cast<unsigned>(4 * count);
+  std::vector<double> x(nv), lo(nv), hi(nv), original(nv);
+  for (std::size_t t = w.a; t < w.b; ++t)
+    for (int i = 0; i < 4; ++i) {
+      x[4 * (t - w.a) + i] = theta_[t][i];
+      lo[4 * (t - w.a) + i] = p_.settings.minAngle_rad[i];
+      hi[4 * (t - w.a) + i] = p_.settings.maxAngle_rad[i];
+    }
+  original = x;
+
+  IkWindow out;
+  out.first = first;
+  out.count = count;
+  double vel0 = 0, tor0 = 0;
+  out.costBefore = windowCost(w, x.data(), nullptr);
+  windowViolation(w, vel0, tor0);
+
+  Slsqp opt(nv);
+  nlopt_set_lower_bounds(opt.get(), lo.data());
+  nlopt_set_upper_bounds(opt.get(), hi.data());
+  nlopt_set_min_objective(opt.get(), windowObjective, &w);
+  if (!w.pairs.empty())
+    nlopt_add_inequality_mconstraint(opt.get(), static_cast<unsigned>(8 * w.pairs.size()),
+                                     windowVelocityConstraint, &w, nullptr);
+  if (!w.torques.empty())
+    nlopt_add_inequality_mconstraint(opt.get(), static_cast<unsigned>(8 * w.torques.size()),
+                                     windowTorqueConstraint, &w, nullptr);
+  nlopt_set_ftol_rel(opt.get(), 1e-10);
+  nlopt_set_xtol_abs1(opt.get(), 1e-8);
+  nlopt_set_maxeval(opt.get(), maxEval);
+  double cost = 0.0;
+  const nlopt_result r = nlopt_optimize(opt.get(), x.data(), &cost);
+  out.status = statusFrom(r);
+  out.evaluations = nlopt_get_numevals(opt.get());
+
+  load(w, theta_, x.data());
+  double vel1 = 0, tor1 = 0;
+  cost = windowCost(w, x.data(), nullptr);
+  windowViolation(w, vel1, tor1);
+  const bool feasible0 = vel0 <= 1e-6 && tor0 <= 1e-4;
+  const bool feasible1 = vel1 <= 1e-6 && tor1 <= 1e-4 && std::isfinite(cost);
+  const bool accept =
+      (feasible1 && (!feasible0 || cost <= out.costBefore)) ||
+      (!feasible1 && !feasible0 && std::isfinite(cost) && vel1 + 1e-3 * tor1 < vel0 + 1e-3 * tor0);
+  if (!feasible1 && out.status != IkStatus::Failed) out.status = IkStatus::Infeasible;
+  if (!accept) load(w, theta_, original.data());
+  out.costAfter = accept ? cost : out.costBefore;
+  if (accept)
+    for (std::size_t t = w.a; t < w.b; ++t) status_[t] = out.status;
+  report_.windowVariables = std::max<std::size_t>(report_.windowVariables, nv);
+  return out;
+}
+
+namespace {
+
+// Pass 1 seed after a start or a gap: the analytic inverse and two other shoulder
+// rotations (θ3 is weakly determined near a straight elbow); the best fit wins.
+void seedAndSolve(IkSolver& solver, const Problem& p, std::vector<JointAngles>& theta,
+                  std::size_t t) {
+  const JointAngles seed = analyticSeed(p, t, nullptr);
+  JointAngles best = seed;
+  double bestCost = 1e300;
+  for (double offset : {0.0, -kPi / 4, kPi / 4}) {
+    JointAngles start = seed;
+    start[2] += offset;
+    theta[t] = start;
+    solver.solveSample(t, true, start);
+    if (solver.lastCost() < bestCost) {
+      bestCost = solver.lastCost();
+      best = theta[t];
+    }
+  }
+  theta[t] = best;
+}
+
+void report(const IkProgress& progress, double fraction) {
+  if (progress) progress(std::min(1.0, fraction));
+}
+
+}  // namespace
+
+IkResult solveIk(const IkInput& input, const IkSettings& settings, const IkProgress& progress) {
+  Problem p = prepareProblem(input, settings);
+  IkResult result;
+  const std::size_t n = p.n;
+  std::vector<JointAngles> theta(n, JointAngles{kNaN, kNaN, kNaN, kNaN});
+  std::vector<IkStatus> status(n, IkStatus::NotSolved);
+  IkSolver solver(p, theta, status, result.report);
+
+  // Pass 1: causal per-sample fit; occluded samples regularised towards θ_oc (cost 3), the
+  // estimate just before the occlusion, pinned (4a) at its first sample.
+  std::vector<std::size_t> occlusionBefore(n, kNone);
+  for (const IkOcclusion& oc : p.occlusions)
+    if (oc.marker != IkOcclusion::Marker::Shoulder && oc.first > 0)
+      for (std::size_t t = oc.first; t < oc.first + oc.count; ++t)
+        occlusionBefore[t] = oc.first - 1;
+  for (std::size_t t = 0; t < n; ++t) {
+    if (t % 512 == 0) report(progress, 0.3 * t / n);
+    if (!p.solvable[t]) continue;
+    const std::size_t before = occlusionBefore[t];
+    if (before != kNone && std::isfinite(theta[before][0])) {
+      p.postureRef[t] = theta[before];
+      p.hasRef[t] = 1;
+    }
+    if (t > 0 && p.solvable[t - 1])
+      solver.solveSample(t, true, theta[t - 1]);
+    else
+      seedAndSolve(solver, p, theta, t);
+  }
+  updatePostureReferences(p, theta);
+
+  // Constraint (2c): a movement faster than the limit is processed with the limit raised.
+  const double fastest = fastestMovement_radps(p, theta);
+  result.report.fastestEstimatedVelocity_radps = fastest;
+  if (settings.raiseVelocityLimitWhenExceeded && fastest > 1.1 * p.velocityLimit_radps) {
+    const double step = deg2rad(5);
+    p.velocityLimit_radps = std::ceil(1.1 * fastest / step) * step;
+    result.report.velocityLimitRaised = true;
+  }
+  result.report.velocityLimitUsed_radps = p.velocityLimit_radps;
+
+  // Pass 2: Gauss–Seidel sweeps with both neighbours.
+  std::vector<char> dirty(p.solvable.begin(), p.solvable.end());
+  double cost = objective(p, theta).total();
+  for (int sweep = 0; sweep < settings.maxSweeps; ++sweep) {
+    report(progress, 0.3 + 0.5 * sweep / std::max(1, settings.maxSweeps));
+    const bool forward = sweep % 2 == 0;
+    bool any = false;
+    for (std::size_t k = 0; k < n; ++k) {
+      const std::size_t t = forward ? k : n - 1 - k;
+      if (!dirty[t]) continue;
+      dirty[t] = 0;
+      if (solver.solveSample(t, false, theta[t]) <= 1e-9) continue;
+      any = true;
+      if (t > 0 && p.solvable[t - 1]) dirty[t - 1] = 1;
+      if (t + 1 < n && p.solvable[t + 1]) dirty[t + 1] = 1;
+      for (std::size_t pk : p.pinsOf[t]) {
+        const Pin& pin = p.pins[pk];
+        dirty[pin.pinned] = dirty[pin.source] = 1;
+      }
+    }
+    ++result.report.sweeps;
+    const std::vector<JointAngles> oldRefs = p.postureRef;
+    updatePostureReferences(p, theta);
+    for (std::size_t t = 0; t < n; ++t)
+      if (p.hasRef[t])
+        for (int i = 0; i < 4; ++i)
+          if (std::fabs(p.postureRef[t][i] - oldRefs[t][i]) > 1e-9) dirty[t] = 1;
+    const double next = objective(p, theta).total();
+    const bool converged = cost - next <= settings.sweepRelativeTolerance * std::fabs(cost);
+    cost = next;
+    if (!any || converged) break;
+  }
+
+  // Pass 3: windows where (2c) is active or (2b) is close to its limit.
+  std::vector<char> mark(n, 0), torqueNear(n, 0);
+  for (std::size_t t = 1; t < n; ++t) {
+    if (!p.solvable[t] || !p.solvable[t - 1]) continue;
+    for (int i = 0; i < 4; ++i)
+      if (std::fabs(theta[t][i] - theta[t - 1][i]) >= p.maxStep_rad(t) * (1 - 1e-3))
+        mark[t] = mark[t - 1] = 1;
+  }
+  if (settings.enforceTorqueLimit)
+    for (std::size_t t = 1; t + 1 < n; ++t) {
+      if (!p.hasTorque(t)) continue;
+      const JointAngles tau = torqueAt(p, theta, t);
+      double worst = 0;
+      for (double v : tau) worst = std::max(worst, std::fabs(v));
+      if (worst > 0.5 * settings.maxJointTorque_Nm) torqueNear[t] = 1;
+      if (worst > 0.9 * settings.maxJointTorque_Nm) mark[t - 1] = mark[t] = mark[t + 1] = 1;
+    }
+  const std::size_t window = static_cast<std::size_t>(settings.refinementWindowSamples);
+  const std::size_t stride = std::max<std::size_t>(1, window / 2);
+  for (std::size_t t = 0; t < n;) {
+    if (t % 256 == 0) report(progress, 0.8 + 0.2 * t / n);
+    if (!mark[t]) {
+      ++t;
+      continue;
+    }
+    // Region: marked samples closer than 4 apart, widened by 2, inside one solvable run.
+    std::size_t a = t, b = t + 1;
+    while (b < n && p.solvable[b] &&
+           (mark[b] || (b + 3 < n && (mark[b + 1] || mark[b + 2] || mark[b + 3]))))
+      ++b;
+    for (int k = 0; k < 2 && a > 0 && p.solvable[a - 1]; ++k) --a;
+    for (int k = 0; k < 2 && b < n && p.solvable[b]; ++k) ++b;
+    bool torqueHere = false;
+    for (std::size_t u = a; u < b; ++u) torqueHere = torqueHere || torqueNear[u];
+    for (std::size_t start = a; start < b; start += stride) {
+      const std::size_t count = std::min(window, b - start);
+      result.report.windows.push_back(
+          solver.solveWindow(start, count, torqueHere, settings.maxIterationsPerWindow));
+      if (start + count >= b) break;
+    }
+    t = b;
+  }
+  report(progress, 1.0);
+  finalizeResult(p, theta, status, result);
+  return result;
+}
+
+IkResult solveIkWholeTrajectory(const IkInput& input, const IkSettings& settings,
+                                const std::vector<JointAngles>& start) {
+  IkResult result;
+  Problem p = prepareProblem(input, settings);
+  std::vector<JointAngles> theta = start;
+  if (theta.empty()) {
+    const IkResult seed = solveIk(input, settings);
+    theta.reserve(p.n);
+    for (const IkSample& s : seed.samples) theta.push_back(s.theta_rad);
+    p.velocityLimit_radps = seed.report.velocityLimitUsed_radps;
+  }
+  if (theta.size() != p.n)
+    throw std::invalid_argument("solveIkWholeTrajectory: start has the wrong length");
+  result.report.velocityLimitUsed_radps = p.velocityLimit_radps;
+  for (std::size_t t = 0; t < p.n; ++t)
+    if (!std::isfinite(theta[t][0])) p.solvable[t] = 0;
+  updatePostureReferences(p, theta);
+  std::vector<IkStatus> status(p.n, IkStatus::NotSolved);
+  IkSolver solver(p, theta, status, result.report);
+  // One SLSQP over every run of solvable samples (the paper's formulation).
+  for (std::size_t t = 0; t < p.n;) {
+    if (!p.solvable[t]) {
+      ++t;
+      continue;
+    }
+    std::size_t end = t;
+    while (end < p.n && p.solvable[end]) ++end;
+    result.report.windows.push_back(solver.solveWindow(t, end - t, settings.enforceTorqueLimit,
+                                                       100 * settings.maxIterationsPerWindow));
+    t = end;
+  }
+  finalizeResult(p, theta, status, result);
+  return result;
+}
+
+}  // namespace armcap::algo

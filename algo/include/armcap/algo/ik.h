@@ -1,0 +1,199 @@
+// Constrained inverse kinematics of the arm (paper II.C): marker trajectories -> joint angles.
+//
+// The problem solved (radians, metres, seconds; t = 0..N-1 samples):
+//
+//   minimise  J = 1/N Σ_t [ α |Mk1(t) − P4(θ(t))|² / ΔM1 + β |Mk2(t) − P5(θ(t))|² / ΔM2 ]  cost (1)
+//              + 1/N Σ_t  w_s (dt_ref / dt)² |θ(t) − θ(t−1)|²                   temporal regularity
+//              + 1/N Σ_oc w_oc Σ_i ((θ_i(t) − θref_i(t)) / range_i)²           occlusion cost (3)
+//              + 1/N Σ_pins w_pin |P(θ(t)) − P_pin|² / l²                      pins (4a, 4b)
+//   subject to θmin ≤ θ ≤ θmax (2a), |Γ(θ, θ̇, θ̈)| ≤ Γmax (2b), |θ̇| ≤ θ̇max (2c).
+//
+// with α = 1/l1, β = 1/(l1 + l2) and the positions relative to the shoulder marker Mk3.
+// How it is solved in linear time is explained at the top of algo/ik/ik_solver.cpp.
+#pragma once
+
+#include <armcap/algo/arm_model.h>
+#include <armcap/algo/dynamics.h>
+#include <armcap/algo/types.h>
+
+#include <cstddef>
+#include <cstdint>
+#include <functional>
+#include <vector>
+
+namespace armcap::algo {
+
+/// Marker trajectories in the body frame B (kinematics.md), metres; a missing marker is
+/// all-NaN (kMissingVec3). All four vectors have the same length; time_s strictly increases.
+struct IkInput {
+  std::vector<double> time_s;
+  std::vector<Vec3> shoulder_m;  ///< Mk3; subtracted from the others (origin of B)
+  std::vector<Vec3> elbow_m;     ///< Mk1
+  std::vector<Vec3> hand_m;      ///< Mk2
+};
+
+/// Parameters of the IK. Defaults are the paper's and kinematics.md's.
+struct IkSettings {
+  ArmLengths lengths;       ///< l1, l2 (m)
+  Side side = Side::Right;  ///< left arm mirrors Z (kinematics.md)
+
+  /// Constraint (2a): joint ranges, radians (kinematics.md defaults).
+  JointAngles minAngle_rad{deg2rad(-60), deg2rad(-45), deg2rad(-90), deg2rad(0)};
+  JointAngles maxAngle_rad{deg2rad(180), deg2rad(150), deg2rad(90), deg2rad(150)};
+
+  /// Constraint (2c): |θ̇| per joint, rad/s (paper: 90 °/s).
+  double maxJointVelocity_radps = deg2rad(90);
+  /// When the movement itself is faster than maxJointVelocity_radps (estimated from the
+  /// unconstrained per-sample fit), raise the limit to what the data needs instead of
+  /// distorting the motion; the report says so (IkReport::velocityLimitRaised).
+  bool raiseVelocityLimitWhenExceeded = true;
+
+  /// Constraint (2b): |Γ| per joint, N·m (paper: 100 N·m), through inverse dynamics with
+  /// θ̇ and θ̈ by central finite differences of the trajectory.
+  double maxJointTorque_Nm = 100.0;
+  bool enforceTorqueLimit = true;
+  BodyParameters body;  ///< height, mass, sex: de Leva inertias (dynamics.h) for (2b)
+
+  /// Temporal regularity weight w_s: cost per rad² of change between samples at the
+  /// reference rate (dimensionless, like cost (1)). Keeps θ3 defined where it is not
+  /// observable (straight elbow) and smooth through the Z-X-Y gimbal near 90° abduction.
+  double smoothnessWeight = 2e-3;
+  double referenceRate_Hz = 30.0;  ///< rate at which smoothnessWeight is stated
+
+  /// Occlusion cost (3): weight w_oc of the posture regularity towards θref during a
+  /// marker occlusion (dimensionless; angles normalised by the joint range).
+  double occlusionPostureWeight = 2e-4;
+  /// Pins (4a, 4b): weight w_pin keeping the occluded marker's model position at the
+  /// first/last occluded sample equal to the one computed just before/after.
+  double occlusionPinWeight = 1.0;
+
+  /// Floor on ΔM of cost (1), metres, so a marker that hardly moves is not over-weighted.
+  double minMarkerRange_m = 0.05;
+
+  /// Flags: θ4 below this makes θ3 unobservable; |θ2 − 90°| below this is near gimbal.
+  double rotationUnobservableElbow_rad = deg2rad(10);
+  double nearGimbalMargin_rad = deg2rad(15);
+
+  /// Solver: Gauss–Seidel sweeps of per-sample SLSQP solves, then windowed SLSQP where
+  /// coupling constraints (2b, 2c) are active.
+  int maxSweeps = 6;
+  double sweepRelativeTolerance = 1e-6;  ///< stop sweeping when J improves less than this
+  int refinementWindowSamples = 10;      ///< free samples per refinement window
+  int maxIterationsPerSample = 100;
+  int maxIterationsPerWindow = 300;
+};
+
+/// Outcome of one SLSQP solve (one sample or one window).
+enum class IkStatus : std::uint8_t {
+  Converged,          ///< tolerances met
+  ConvergedRoundoff,  ///< stopped by round-off (SLSQP's "more accuracy not possible")
+  MaxIterations,      ///< iteration limit reached; the best point found is kept
+  Infeasible,         ///< the solution violates a constraint by more than 1e-6
+  Failed,             ///< the solver gave up (the starting point is kept)
+  NotSolved,          ///< too little known (no hand and no elbow, or no shoulder at all)
+};
+const char* toString(IkStatus status);
+
+/// Per-sample flags (IkSample::flags), a bit set.
+enum IkSampleFlag : std::uint16_t {
+  kElbowMissing = 1 << 0,          ///< elbow marker absent: hand term + cost (3)
+  kHandMissing = 1 << 1,           ///< hand marker absent: elbow term + cost (3)
+  kShoulderBridged = 1 << 2,       ///< shoulder marker interpolated over a gap
+  kNotEstimated = 1 << 3,          ///< too little known: angles are NaN
+  kRotationUnobservable = 1 << 4,  ///< elbow nearly straight: θ3 comes from regularity
+  kNearGimbal = 1 << 5,            ///< abduction near 90°: flexion and rotation share an axis
+  kJointLimitActive = 1 << 6,      ///< (2a) active at this sample
+  kVelocityLimitActive = 1 << 7,   ///< (2c) active between this sample and a neighbour
+  kTorqueLimitActive = 1 << 8,     ///< (2b) active at this sample
+  kOcclusionPinned = 1 << 9,       ///< first/last sample of an occlusion, (4a) or (4b)
+};
+
+struct IkSample {
+  JointAngles theta_rad{kNaN, kNaN, kNaN, kNaN};  ///< NaN when kNotEstimated
+  ArmPoints model_m{kMissingVec3, kMissingVec3};  ///< P4, P5 of theta_rad, relative to Mk3
+  double elbowResidual_m = kNaN;                  ///< |Mk1 − P4|, NaN if Mk1 missing
+  double handResidual_m = kNaN;                   ///< |Mk2 − P5|, NaN if Mk2 missing
+  std::array<double, 4> torque_Nm{kNaN, kNaN, kNaN, kNaN};  ///< Γ of constraint (2b)
+  IkStatus status = IkStatus::NotSolved;                    ///< of the last solve of this sample
+  std::uint16_t flags = 0;                                  ///< IkSampleFlag bits
+};
+
+/// One windowed SLSQP refinement: samples [first, first + count) free, neighbours fixed.
+struct IkWindow {
+  std::size_t first = 0;
+  std::size_t count = 0;
+  IkStatus status = IkStatus::NotSolved;
+  int evaluations = 0;
+  double costBefore = 0.0;  ///< window objective before and after
+  double costAfter = 0.0;
+};
+
+/// A run of samples where one marker is missing after gap filling.
+struct IkOcclusion {
+  enum class Marker { Shoulder, Elbow, Hand } marker = Marker::Elbow;
+  std::size_t first = 0;
+  std::size_t count = 0;
+};
+
+/// Everything the report needs; counts are numbers of samples unless said otherwise.
+struct IkReport {
+  IkStatus status = IkStatus::NotSolved;  ///< worst status over all solves that mattered
+  double cost = 0.0;                      ///< J (all terms, 1/N normalised)
+  double markerCost = 0.0;                ///< cost (1) part only
+  double elbowRange_m = 0.0;              ///< ΔM1 and ΔM2 used in cost (1)
+  double handRange_m = 0.0;
+  std::size_t samples = 0;
+  std::size_t estimatedSamples = 0;
+  std::size_t notEstimatedSamples = 0;
+  std::size_t shoulderBridgedSamples = 0;
+  std::size_t elbowMissingSamples = 0;
+  std::size_t handMissingSamples = 0;
+  std::size_t rotationUnobservableSamples = 0;
+  std::size_t nearGimbalSamples = 0;
+  std::size_t jointLimitActiveSamples = 0;  ///< active constraints per kind
+  std::size_t velocityLimitActiveSamples = 0;
+  std::size_t torqueLimitActiveSamples = 0;
+  std::array<std::size_t, 6> statusCounts{};  ///< per IkStatus over per-sample solves
+  double elbowResidualRms_m = kNaN, elbowResidualMax_m = kNaN;
+  double handResidualRms_m = kNaN, handResidualMax_m = kNaN;
+  double maxAbsTorque_Nm = 0.0;
+  double velocityLimitUsed_radps = 0.0;         ///< (2c) limit finally applied
+  bool velocityLimitRaised = false;             ///< movement faster than the configured limit
+  double fastestEstimatedVelocity_radps = 0.0;  ///< what the data needed (see settings)
+  int sweeps = 0;                               ///< Gauss–Seidel sweeps done
+  std::size_t perSampleSolves = 0;
+  std::size_t windowVariables = 0;  ///< SLSQP problem size per window (4 × samples)
+  std::vector<IkWindow> windows;
+  std::vector<IkOcclusion> occlusions;
+};
+
+struct IkResult {
+  std::vector<IkSample> samples;
+  IkReport report;
+};
+
+/// Progress callback: fraction done in [0, 1]. Called from the solving thread.
+using IkProgress = std::function<void(double fraction)>;
+
+/// Solves the constrained IK in time linear in the number of samples.
+/// Throws std::invalid_argument on inconsistent sizes, non-increasing time or bad settings.
+IkResult solveIk(const IkInput& input, const IkSettings& settings, const IkProgress& progress = {});
+
+/// The same problem as one SLSQP over all 4N variables (the paper's formulation), started
+/// from `start` (empty: from solveIk's per-sample pass). Cubic in N: a reference for tests
+/// on short trajectories (N ≤ ~150), not for use on sessions.
+IkResult solveIkWholeTrajectory(const IkInput& input, const IkSettings& settings,
+                                const std::vector<JointAngles>& start = {});
+
+/// J of the header comment for a given trajectory (NaN entries are skipped), so that two
+/// solutions can be compared on the same objective.
+double ikObjective(const IkInput& input, const IkSettings& settings,
+                   const std::vector<JointAngles>& theta_rad);
+
+/// The inverse geometric model: angles that put P4 along the shoulder→elbow direction and
+/// P5 at the measured elbow angle (exact for noise-free markers at the model's lengths).
+/// Both markers relative to the shoulder, B frame. Clamped to the joint ranges.
+JointAngles analyticInverse(const Vec3& elbowRel_m, const Vec3& handRel_m,
+                            const IkSettings& settings);
+
+}  // namespace armcap::algo
