@@ -1,1 +1,38 @@
-# tests/openni2: see tests/CMakeLists.txt
+# tests/openni2: the OpenNI2 backend through the real OpenNI2 library and a virtual-device
+# driver (label system), its pure helpers (unit), a real device when plugged in (hardware),
+# and the libfreenect backend's helpers and no-device errors (unit).
+if(ARMCAP_WITH_OPENNI2)
+  # A sandbox OpenNI2 install in the build tree: libOpenNI2.so.0 (a symlink to the system
+  # one) with OpenNI2/Drivers/ beside it holding only our virtual driver and the stock
+  # OniFile player. OpenNI2 loads drivers from beside the libOpenNI2.so.0 it was loaded as,
+  # and Debian's loads only *.so.0 names (platform.md).
+  set(sandbox ${CMAKE_CURRENT_BINARY_DIR}/openni2-sandbox)
+  find_library(ARMCAP_SYSTEM_OPENNI2 NAMES libOpenNI2.so.0 OpenNI2 REQUIRED)
+  get_filename_component(system_openni2 ${ARMCAP_SYSTEM_OPENNI2} REALPATH)
+  get_filename_component(system_openni2_dir ${system_openni2} DIRECTORY)
+  file(MAKE_DIRECTORY ${sandbox}/OpenNI2/Drivers)
+  file(CREATE_LINK ${system_openni2} ${sandbox}/libOpenNI2.so.0 SYMBOLIC)
+  file(CREATE_LINK ${system_openni2_dir}/OpenNI2/Drivers/libOniFile.so.0
+       ${sandbox}/OpenNI2/Drivers/libOniFile.so.0 SYMBOLIC)
+
+  add_library(ArmcapVirtual MODULE virtual_driver.cpp)
+  target_include_directories(ArmcapVirtual SYSTEM PRIVATE ${OPENNI2_INCLUDE_DIRS})
+  target_link_libraries(ArmcapVirtual PRIVATE Threads::Threads armcap_warnings)
+  set_target_properties(ArmcapVirtual PROPERTIES PREFIX "lib" SUFFIX ".so.0"
+                        LIBRARY_OUTPUT_DIRECTORY ${sandbox}/OpenNI2/Drivers)
+
+  armcap_test(openni2_virtual_test SOURCES camera_openni2_test.cpp LIBS hal_openni2
+              LABELS system TIMEOUT 120)
+  # RUNPATH to the sandbox first: the test loads the sandbox's libOpenNI2.so.0.
+  set_target_properties(openni2_virtual_test PROPERTIES BUILD_RPATH ${sandbox})
+  target_link_libraries(openni2_virtual_test PRIVATE -Wl,--enable-new-dtags)
+  add_dependencies(openni2_virtual_test ArmcapVirtual)
+
+  armcap_test(openni2_support_test SOURCES openni2_support_test.cpp LIBS hal_openni2
+              LABELS unit)
+  target_include_directories(openni2_support_test PRIVATE ${PROJECT_SOURCE_DIR}/hal/openni2)
+
+  # The system OpenNI2 with its stock drivers: a real PrimeSense/Asus device if plugged in.
+  armcap_test(openni2_hardware_test SOURCES camera_openni2_hardware_test.cpp LIBS hal_openni2
+              LABELS hardware TIMEOUT 60)
+endif()
