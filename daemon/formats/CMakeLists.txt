@@ -1,1 +1,6 @@
-# daemon/formats: see daemon/CMakeLists.txt
+# daemon/formats: TRC, Vicon CSV, angles.csv and OpenSim .mot (spec/cli.md).
+armcap_library(daemon_formats
+  ROOT ${ARMCAP_DAEMON_INCLUDE}
+  SOURCES text_io.cpp trc.cpp angles.cpp
+  PUBLIC algo_signal  # for armcap/algo/types.h (Vec3, Side)
+)
