@@ -3,3 +3,7 @@ armcap_test(daemon_system_test
   SOURCES config_test.cpp notify_test.cpp event_loop_test.cpp
   LIBS daemon_system
   LABELS unit)
+armcap_test(daemon_storage_test
+  SOURCES storage_test.cpp
+  LIBS daemon_storage
+  LABELS system)

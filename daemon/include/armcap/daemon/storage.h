@@ -1,0 +1,210 @@
+// armcapd's database: sessions, captured samples, results and jobs in one SQLite file.
+#pragma once
+
+#include <array>
+#include <cstdint>
+#include <limits>
+#include <memory>
+#include <optional>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+namespace armcap::daemon {
+
+/// A database that cannot be opened, migrated or written: what() names the operation and
+/// SQLite's message ("armcap.db: insert samples: database or disk is full").
+class StorageError : public std::runtime_error {
+ public:
+  using std::runtime_error::runtime_error;
+};
+
+inline constexpr double kMissing = std::numeric_limits<double>::quiet_NaN();
+
+/// A point in the camera frame (kinematics.md C), metres; all-NaN when missing.
+struct Point3 {
+  double x = kMissing;
+  double y = kMissing;
+  double z = kMissing;
+};
+
+/// The three markers in storage order (recording.md ids 0, 1, 2).
+enum class MarkerSlot { Shoulder = 0, Elbow = 1, Hand = 2 };
+inline constexpr int kMarkerCount = 3;
+
+/// One marker in one frame, as the live tracker saw it.
+struct MarkerObservation {
+  double u_px = kMissing;  ///< image position; NaN when not seen
+  double v_px = kMissing;
+  Point3 position_m;  ///< camera frame (kinematics.md C), metres
+  int state = 0;  ///< tracker state: 0 lost, 1 detected, 2 tracked (see stateName in storage.cpp)
+};
+
+/// One captured frame: its times, the three markers and, for simulated sessions, the truth.
+struct SampleRow {
+  int64_t frameNumber = 0;
+  double deviceTime_s = 0;  ///< camera time base; what the offline chain resamples on
+  double hostTime_s = 0;    ///< CLOCK_MONOTONIC at arrival
+  std::array<MarkerObservation, kMarkerCount> markers;
+  /// Simulator ground truth (kinematics.md angles, degrees); absent for real cameras.
+  std::optional<std::array<double, 4>> truthDeg;
+};
+
+/// A session's life cycle (the "state" of GET /api/v1/sessions, spec/daemon.md).
+enum class SessionState { Recording, Queued, Processing, Done, Failed, Interrupted };
+const char* sessionStateName(SessionState state);
+
+/// Why a recording ended.
+enum class EndReason { None, Button, Api, MaxDuration, CameraLost, Shutdown, Interrupted };
+const char* endReasonName(EndReason reason);
+
+/// Who was recorded (subject.json of recording.md).
+struct SubjectRow {
+  int64_t id = 0;
+  std::string name;
+  std::string side = "right";
+  double upperArmLength_m = 0;  ///< 0 = estimate from the data
+  double forearmLength_m = 0;
+  double height_m = 1.75;
+  double mass_kg = 75;
+  std::string sex = "male";
+};
+
+struct SessionInfo {
+  int64_t id = 0;
+  int64_t subjectId = 0;
+  SessionState state = SessionState::Recording;
+  std::string startedAt;  ///< ISO 8601 UTC, "2026-12-12T07:01:02Z"
+  double startedUnix_s = 0;
+  double duration_s = 0;  ///< last minus first sample time (device clock)
+  EndReason endReason = EndReason::None;
+  bool cutShort = false;      ///< camera lost, shutdown or crash before the user stopped it
+  std::string camera;         ///< backend and device
+  std::string recordingPath;  ///< images kept ([session] keep_recording); "" = none
+  std::string error;          ///< why processing failed
+  int64_t sampleCount = 0;
+};
+
+/// One row of angles.csv (spec/cli.md): NaN = not estimated.
+struct AngleRow {
+  double time_s = 0;
+  std::array<double, 4> anglesDeg{kMissing, kMissing, kMissing, kMissing};
+};
+
+/// Per joint range of motion over a session.
+struct JointSummary {
+  std::string joint;  ///< "shoulder_flexion", ... (kinematics.md names)
+  double min_deg = 0;
+  double max_deg = 0;
+  double range_deg = 0;
+};
+
+/// What the nightly job stores for a session.
+struct SessionResult {
+  std::vector<AngleRow> angles;
+  std::vector<JointSummary> summary;
+  std::string reportJson;  ///< report.json of cli.md
+  /// The exported files by name ("angles.csv", "angles.mot", "markers.trc", "report.json").
+  std::vector<std::pair<std::string, std::string>> files;
+};
+
+enum class JobState { Queued, Running, Done, Failed };
+const char* jobStateName(JobState state);
+
+struct JobInfo {
+  int64_t id = 0;
+  int64_t sessionId = 0;
+  JobState state = JobState::Queued;
+  int tries = 0;  ///< times the job was started
+  std::string error;
+};
+
+/// What recoverAfterCrash() found.
+struct RecoveryReport {
+  int interruptedSessions = 0;  ///< were recording: now interrupted, cut short and queued
+  int requeuedJobs = 0;         ///< were running: queued again
+  int failedJobs = 0;           ///< were running with no tries left: failed
+};
+
+/// One connection to the database. Opening creates the file, switches it to WAL and
+/// migrates the schema (PRAGMA user_version). Every statement is prepared once and reused.
+///
+/// Threads: a Storage object is used by one thread at a time. Other threads (the sample
+/// writer, the job thread, the REST API) open their own Storage on the same file: WAL lets
+/// readers proceed while one writer commits, and a busy timeout covers writer contention.
+class Storage {
+ public:
+  /// Opens (creating if needed) and migrates; throws StorageError.
+  explicit Storage(const std::string& path);
+  ~Storage();
+  Storage(const Storage&) = delete;
+  Storage& operator=(const Storage&) = delete;
+
+  /// The schema version this build writes; the file's version after opening.
+  static int currentSchemaVersion();
+  int schemaVersion();
+  /// PRAGMA integrity_check: "ok" or SQLite's first complaint.
+  std::string integrityCheck();
+
+  // Subjects and settings.
+  int64_t addSubject(const SubjectRow& subject);
+  std::optional<SubjectRow> subject(int64_t id);
+  void setSetting(const std::string& key, const std::string& value);
+  std::optional<std::string> setting(const std::string& key);
+
+  // Sessions.
+  int64_t createSession(int64_t subjectId, const std::string& camera, double startedUnix_s);
+  /// Ends a recording: state Queued, duration from its samples.
+  void finishSession(int64_t id, EndReason reason, bool cutShort);
+  void setSessionState(int64_t id, SessionState state, const std::string& error = "");
+  void setRecordingPath(int64_t id, const std::string& path);
+  std::optional<SessionInfo> session(int64_t id);
+  /// Newest first; sinceUnix_s filters on the start time.
+  std::vector<SessionInfo> sessions(double sinceUnix_s, int limit);
+  /// The session and everything derived from it; false if it did not exist.
+  bool deleteSession(int64_t id);
+
+  // Samples: one transaction per call.
+  void insertSamples(int64_t sessionId, const std::vector<SampleRow>& rows);
+  std::vector<SampleRow> samples(int64_t sessionId);
+  int64_t sampleCount(int64_t sessionId);
+
+  // Results (replaces an earlier result of the same session).
+  void storeResult(int64_t sessionId, const SessionResult& result);
+  std::vector<AngleRow> angles(int64_t sessionId);
+  std::vector<JointSummary> jointSummary(int64_t sessionId);
+  std::optional<std::string> resultFile(int64_t sessionId, const std::string& name);
+  /// The simulator's truth of a session as angle rows at the samples' device times.
+  std::vector<AngleRow> truthAngles(int64_t sessionId);
+
+  // Jobs.
+  /// Queues the session for processing unless a job is already queued or running for it.
+  int64_t enqueueJob(int64_t sessionId);
+  /// The oldest queued job, now Running with one more try (session: Processing).
+  std::optional<JobInfo> claimNextJob();
+  /// Done (session Done), or back to Queued / Failed after a failure, by tries left.
+  void finishJob(int64_t jobId, bool succeeded, const std::string& error, int maxTries);
+  /// A running job given up without fault (a recording started): queued again, try refunded.
+  void requeueJob(int64_t jobId);
+  std::optional<JobInfo> job(int64_t jobId);
+  std::optional<JobInfo> jobForSession(int64_t sessionId);
+  /// Queued plus running jobs.
+  int queueLength();
+
+  /// After a crash or kill -9: recording sessions become Interrupted (cut short, queued),
+  /// running jobs queued again or failed when maxTries are used up.
+  RecoveryReport recoverAfterCrash(int maxTries);
+
+  /// Test hook: the file as another build left it: migrations up to version only, then sql
+  /// run as is. A version above currentSchemaVersion() just sets user_version (a newer build).
+  static void createAtVersion(const std::string& path, int version, const std::string& sql = "");
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+/// Wall clock as ISO 8601 UTC ("2026-12-12T07:01:02Z").
+std::string isoUtc(double unix_s);
+
+}  // namespace armcap::daemon

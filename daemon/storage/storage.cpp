@@ -1,0 +1,881 @@
+// The SQLite side of Storage: schema, migrations and every query (the one sqlite3.h user).
+#include <armcap/daemon/storage.h>
+
+#include <sqlite3.h>
+
+#include <algorithm>
+#include <cmath>
+#include <ctime>
+#include <functional>
+#include <map>
+
+namespace armcap::daemon {
+
+const char* sessionStateName(SessionState state) {
+  switch (state) {
+    case SessionState::Recording:
+      return "recording";
+    case SessionState::Queued:
+      return "queued";
+    case SessionState::Processing:
+      return "processing";
+    case SessionState::Done:
+      return "done";
+    case SessionState::Failed:
+      return "failed";
+    case SessionState::Interrupted:
+      return "interrupted";
+  }
+  return "?";
+}
+
+const char* endReasonName(EndReason reason) {
+  switch (reason) {
+    case EndReason::None:
+      return "";
+    case EndReason::Button:
+      return "button";
+    case EndReason::Api:
+      return "api";
+    case EndReason::MaxDuration:
+      return "max_duration";
+    case EndReason::CameraLost:
+      return "camera_lost";
+    case EndReason::Shutdown:
+      return "shutdown";
+    case EndReason::Interrupted:
+      return "interrupted";
+  }
+  return "";
+}
+
+const char* jobStateName(JobState state) {
+  switch (state) {
+    case JobState::Queued:
+      return "queued";
+    case JobState::Running:
+      return "running";
+    case JobState::Done:
+      return "done";
+    case JobState::Failed:
+      return "failed";
+  }
+  return "?";
+}
+
+std::string isoUtc(double unix_s) {
+  const time_t seconds = static_cast<time_t>(std::floor(unix_s));
+  tm parts{};
+  gmtime_r(&seconds, &parts);
+  char text[32];
+  std::strftime(text, sizeof text, "%Y-%m-%dT%H:%M:%SZ", &parts);
+  return text;
+}
+
+namespace {
+
+SessionState parseSessionState(const std::string& s) {
+  for (SessionState v : {SessionState::Recording, SessionState::Queued, SessionState::Processing,
+                         SessionState::Done, SessionState::Failed, SessionState::Interrupted})
+    if (s == sessionStateName(v)) return v;
+  return SessionState::Failed;
+}
+
+EndReason parseEndReason(const std::string& s) {
+  for (EndReason v : {EndReason::Button, EndReason::Api, EndReason::MaxDuration,
+                      EndReason::CameraLost, EndReason::Shutdown, EndReason::Interrupted})
+    if (s == endReasonName(v)) return v;
+  return EndReason::None;
+}
+
+JobState parseJobState(const std::string& s) {
+  for (JobState v : {JobState::Queued, JobState::Running, JobState::Done, JobState::Failed})
+    if (s == jobStateName(v)) return v;
+  return JobState::Failed;
+}
+
+double nowUnix() {
+  timespec ts{};
+  clock_gettime(CLOCK_REALTIME, &ts);
+  return static_cast<double>(ts.tv_sec) + 1e-9 * static_cast<double>(ts.tv_nsec);
+}
+
+const char* const kJointNames[4] = {"shoulder_flexion", "shoulder_abduction", "shoulder_rotation",
+                                    "elbow_flexion"};
+
+// Migration i takes the schema from version i to i + 1. Append only: never edit a shipped one.
+const char* const kMigrations[] = {
+    // 0 -> 1: the first schema.
+    R"sql(
+CREATE TABLE subjects(
+  id INTEGER PRIMARY KEY,
+  name TEXT NOT NULL DEFAULT '',
+  side TEXT NOT NULL,
+  upper_arm_length_m REAL NOT NULL DEFAULT 0,
+  forearm_length_m REAL NOT NULL DEFAULT 0,
+  height_m REAL NOT NULL,
+  mass_kg REAL NOT NULL,
+  sex TEXT NOT NULL,
+  created_at TEXT NOT NULL);
+CREATE TABLE settings(key TEXT PRIMARY KEY, value TEXT NOT NULL);
+CREATE TABLE sessions(
+  id INTEGER PRIMARY KEY,
+  subject_id INTEGER REFERENCES subjects(id) ON DELETE SET NULL,
+  state TEXT NOT NULL,
+  started_at TEXT NOT NULL,
+  started_unix REAL NOT NULL,
+  duration_s REAL NOT NULL DEFAULT 0,
+  end_reason TEXT NOT NULL DEFAULT '',
+  cut_short INTEGER NOT NULL DEFAULT 0,
+  camera TEXT NOT NULL DEFAULT '',
+  recording_path TEXT NOT NULL DEFAULT '',
+  error TEXT NOT NULL DEFAULT '');
+CREATE TABLE samples(
+  session_id INTEGER NOT NULL REFERENCES sessions(id) ON DELETE CASCADE,
+  frame INTEGER NOT NULL,
+  device_time_s REAL NOT NULL,
+  host_time_s REAL NOT NULL,
+  m0_u REAL, m0_v REAL, m0_x REAL, m0_y REAL, m0_z REAL, m0_state INTEGER NOT NULL,
+  m1_u REAL, m1_v REAL, m1_x REAL, m1_y REAL, m1_z REAL, m1_state INTEGER NOT NULL,
+  m2_u REAL, m2_v REAL, m2_x REAL, m2_y REAL, m2_z REAL, m2_state INTEGER NOT NULL,
+  truth0_deg REAL, truth1_deg REAL, truth2_deg REAL, truth3_deg REAL,
+  PRIMARY KEY(session_id, frame)) WITHOUT ROWID;
+CREATE TABLE angles(
+  session_id INTEGER NOT NULL REFERENCES sessions(id) ON DELETE CASCADE,
+  sample INTEGER NOT NULL,
+  time_s REAL NOT NULL,
+  shoulder_flexion_deg REAL, shoulder_abduction_deg REAL, shoulder_rotation_deg REAL,
+  elbow_flexion_deg REAL,
+  PRIMARY KEY(session_id, sample)) WITHOUT ROWID;
+CREATE TABLE joint_summary(
+  session_id INTEGER NOT NULL REFERENCES sessions(id) ON DELETE CASCADE,
+  joint TEXT NOT NULL,
+  min_deg REAL NOT NULL, max_deg REAL NOT NULL, range_deg REAL NOT NULL,
+  PRIMARY KEY(session_id, joint));
+CREATE TABLE reports(
+  session_id INTEGER PRIMARY KEY REFERENCES sessions(id) ON DELETE CASCADE,
+  report_json TEXT NOT NULL,
+  processed_at TEXT NOT NULL);
+CREATE TABLE result_files(
+  session_id INTEGER NOT NULL REFERENCES sessions(id) ON DELETE CASCADE,
+  name TEXT NOT NULL,
+  content BLOB NOT NULL,
+  PRIMARY KEY(session_id, name));
+CREATE TABLE jobs(
+  id INTEGER PRIMARY KEY,
+  session_id INTEGER NOT NULL REFERENCES sessions(id) ON DELETE CASCADE,
+  state TEXT NOT NULL,
+  tries INTEGER NOT NULL DEFAULT 0,
+  error TEXT NOT NULL DEFAULT '',
+  queued_at TEXT NOT NULL,
+  updated_at TEXT NOT NULL);
+CREATE INDEX jobs_by_state ON jobs(state, id);
+)sql",
+    // 1 -> 2: GET /api/v1/sessions?since= filters and sorts on the start time.
+    R"sql(
+CREATE INDEX sessions_by_start ON sessions(started_unix);
+)sql",
+};
+constexpr int kSchemaVersion = sizeof kMigrations / sizeof kMigrations[0];
+
+}  // namespace
+
+struct Storage::Impl {
+  sqlite3* db = nullptr;
+  std::string name;  // file name for messages
+  std::map<std::string, sqlite3_stmt*> statements;
+
+  [[noreturn]] void fail(const std::string& what) const {
+    throw StorageError(name + ": " + what + ": " + (db ? sqlite3_errmsg(db) : "cannot open"));
+  }
+
+  void exec(const char* sql, const char* what) {
+    char* message = nullptr;
+    if (sqlite3_exec(db, sql, nullptr, nullptr, &message) != SQLITE_OK) {
+      const std::string text = message ? message : "?";
+      sqlite3_free(message);
+      throw StorageError(name + ": " + what + ": " + text);
+    }
+  }
+
+  // A prepared statement, reset and cleared for reuse; prepared once per connection.
+  sqlite3_stmt* prepare(const char* sql) {
+    auto it = statements.find(sql);
+    if (it != statements.end()) {
+      sqlite3_reset(it->second);
+      sqlite3_clear_bindings(it->second);
+      return it->second;
+    }
+    sqlite3_stmt* stmt = nullptr;
+    if (sqlite3_prepare_v3(db, sql, -1, SQLITE_PREPARE_PERSISTENT, &stmt, nullptr) != SQLITE_OK)
+      fail(std::string("prepare \"") + sql + "\"");
+    statements[sql] = stmt;
+    return stmt;
+  }
+
+  // Runs a statement to completion (no rows expected).
+  void run(sqlite3_stmt* stmt, const char* what) {
+    const int rc = sqlite3_step(stmt);
+    if (rc != SQLITE_DONE && rc != SQLITE_ROW) fail(what);
+    sqlite3_reset(stmt);
+  }
+
+  // Steps to the next row; false at the end.
+  bool row(sqlite3_stmt* stmt, const char* what) {
+    const int rc = sqlite3_step(stmt);
+    if (rc == SQLITE_ROW) return true;
+    if (rc != SQLITE_DONE) fail(what);
+    return false;
+  }
+
+  // BEGIN IMMEDIATE ... COMMIT around fn, rolled back if fn throws.
+  void transaction(const std::function<void()>& fn, const char* what) {
+    run(prepare("BEGIN IMMEDIATE"), what);
+    try {
+      fn();
+    } catch (...) {
+      sqlite3_exec(db, "ROLLBACK", nullptr, nullptr, nullptr);
+      throw;
+    }
+    run(prepare("COMMIT"), what);
+  }
+
+  int userVersion() {
+    sqlite3_stmt* stmt = prepare("PRAGMA user_version");
+    const int version = row(stmt, "read schema version") ? sqlite3_column_int(stmt, 0) : 0;
+    sqlite3_reset(stmt);
+    return version;
+  }
+
+  void migrate(int target) {
+    const int version = userVersion();
+    if (version > kSchemaVersion)
+      throw StorageError(name + ": database schema version " + std::to_string(version) +
+                         " is newer than this armcapd (" + std::to_string(kSchemaVersion) +
+                         "): upgrade armcapd");
+    for (int v = version; v < target; ++v) {
+      // Each step and its version bump commit together: a kill mid-migration leaves v.
+      const std::string sql = std::string("BEGIN IMMEDIATE;") + kMigrations[v] +
+                              "PRAGMA user_version = " + std::to_string(v + 1) + ";COMMIT;";
+      char* message = nullptr;
+      if (sqlite3_exec(db, sql.c_str(), nullptr, nullptr, &message) != SQLITE_OK) {
+        const std::string text = message ? message : "?";
+        sqlite3_free(message);
+        sqlite3_exec(db, "ROLLBACK", nullptr, nullptr, nullptr);
+        throw StorageError(name + ": migrate schema to version " + std::to_string(v + 1) + ": " +
+                           text);
+      }
+    }
+  }
+
+  void open(const std::string& path, int targetVersion) {
+    name = path;
+    if (sqlite3_open_v2(path.c_str(), &db,
+                        SQLITE_OPEN_READWRITE | SQLITE_OPEN_CREATE | SQLITE_OPEN_NOMUTEX,
+                        nullptr) != SQLITE_OK)
+      fail("open");
+    sqlite3_busy_timeout(db, 5000);
+    // WAL: the API reads while the writer commits; synchronous=NORMAL in WAL mode keeps every
+    // committed transaction across a process kill (only power loss may lose the last ones).
+    sqlite3_stmt* stmt = prepare("PRAGMA journal_mode=WAL");
+    const std::string mode = row(stmt, "set WAL mode")
+                                 ? reinterpret_cast<const char*>(sqlite3_column_text(stmt, 0))
+                                 : "";
+    sqlite3_reset(stmt);
+    if (mode != "wal") throw StorageError(name + ": cannot switch to WAL mode (got " + mode + ")");
+    exec("PRAGMA synchronous=NORMAL; PRAGMA foreign_keys=ON;", "configure");
+    migrate(targetVersion);
+  }
+
+  ~Impl() {
+    for (auto& [sql, stmt] : statements) sqlite3_finalize(stmt);
+    if (db) sqlite3_close_v2(db);
+  }
+};
+
+namespace {
+
+void bindReal(sqlite3_stmt* stmt, int index, double value) {
+  if (std::isnan(value))
+    sqlite3_bind_null(stmt, index);  // NaN = missing; SQL NULL
+  else
+    sqlite3_bind_double(stmt, index, value);
+}
+
+double columnReal(sqlite3_stmt* stmt, int index) {
+  return sqlite3_column_type(stmt, index) == SQLITE_NULL ? kMissing
+                                                         : sqlite3_column_double(stmt, index);
+}
+
+std::string columnText(sqlite3_stmt* stmt, int index) {
+  const unsigned char* text = sqlite3_column_text(stmt, index);
+  return text ? reinterpret_cast<const char*>(text) : "";
+}
+
+void bindText(sqlite3_stmt* stmt, int index, const std::string& text) {
+  sqlite3_bind_text(stmt, index, text.data(), static_cast<int>(text.size()), SQLITE_TRANSIENT);
+}
+
+}  // namespace
+
+Storage::Storage(const std::string& path) : impl_(std::make_unique<Impl>()) {
+  impl_->open(path, kSchemaVersion);
+}
+
+Storage::~Storage() = default;
+
+int Storage::currentSchemaVersion() { return kSchemaVersion; }
+int Storage::schemaVersion() { return impl_->userVersion(); }
+
+void Storage::createAtVersion(const std::string& path, int version, const std::string& sql) {
+  Impl impl;
+  impl.open(path, std::min(version, kSchemaVersion));
+  if (version > kSchemaVersion)
+    impl.exec(("PRAGMA user_version = " + std::to_string(version)).c_str(), "set version");
+  if (!sql.empty()) impl.exec(sql.c_str(), "test SQL");
+}
+
+std::string Storage::integrityCheck() {
+  sqlite3_stmt* stmt = impl_->prepare("PRAGMA integrity_check");
+  std::string result = impl_->row(stmt, "integrity check") ? columnText(stmt, 0) : "no answer";
+  sqlite3_reset(stmt);
+  return result;
+}
+
+int64_t Storage::addSubject(const SubjectRow& s) {
+  sqlite3_stmt* stmt = impl_->prepare(
+      "INSERT INTO subjects(name, side, upper_arm_length_m, forearm_length_m, height_m, mass_kg,"
+      " sex, created_at) VALUES(?,?,?,?,?,?,?,?)");
+  bindText(stmt, 1, s.name);
+  bindText(stmt, 2, s.side);
+  sqlite3_bind_double(stmt, 3, s.upperArmLength_m);
+  sqlite3_bind_double(stmt, 4, s.forearmLength_m);
+  sqlite3_bind_double(stmt, 5, s.height_m);
+  sqlite3_bind_double(stmt, 6, s.mass_kg);
+  bindText(stmt, 7, s.sex);
+  bindText(stmt, 8, isoUtc(nowUnix()));
+  impl_->run(stmt, "add subject");
+  return sqlite3_last_insert_rowid(impl_->db);
+}
+
+std::optional<SubjectRow> Storage::subject(int64_t id) {
+  sqlite3_stmt* stmt = impl_->prepare(
+      "SELECT id, name, side, upper_arm_length_m, forearm_length_m, height_m, mass_kg, sex"
+      " FROM subjects WHERE id = ?");
+  sqlite3_bind_int64(stmt, 1, id);
+  std::optional<SubjectRow> out;
+  if (impl_->row(stmt, "read subject")) {
+    SubjectRow s;
+    s.id = sqlite3_column_int64(stmt, 0);
+    s.name = columnText(stmt, 1);
+    s.side = columnText(stmt, 2);
+    s.upperArmLength_m = sqlite3_column_double(stmt, 3);
+    s.forearmLength_m = sqlite3_column_double(stmt, 4);
+    s.height_m = sqlite3_column_double(stmt, 5);
+    s.mass_kg = sqlite3_column_double(stmt, 6);
+    s.sex = columnText(stmt, 7);
+    out = s;
+  }
+  sqlite3_reset(stmt);
+  return out;
+}
+
+void Storage::setSetting(const std::string& key, const std::string& value) {
+  sqlite3_stmt* stmt = impl_->prepare(
+      "INSERT INTO settings(key, value) VALUES(?, ?) ON CONFLICT(key) DO UPDATE SET value = "
+      "excluded.value");
+  bindText(stmt, 1, key);
+  bindText(stmt, 2, value);
+  impl_->run(stmt, "write setting");
+}
+
+std::optional<std::string> Storage::setting(const std::string& key) {
+  sqlite3_stmt* stmt = impl_->prepare("SELECT value FROM settings WHERE key = ?");
+  bindText(stmt, 1, key);
+  std::optional<std::string> out;
+  if (impl_->row(stmt, "read setting")) out = columnText(stmt, 0);
+  sqlite3_reset(stmt);
+  return out;
+}
+
+int64_t Storage::createSession(int64_t subjectId, const std::string& camera, double startedUnix_s) {
+  sqlite3_stmt* stmt = impl_->prepare(
+      "INSERT INTO sessions(subject_id, state, started_at, started_unix, camera)"
+      " VALUES(?, 'recording', ?, ?, ?)");
+  if (subjectId > 0)
+    sqlite3_bind_int64(stmt, 1, subjectId);
+  else
+    sqlite3_bind_null(stmt, 1);
+  bindText(stmt, 2, isoUtc(startedUnix_s));
+  sqlite3_bind_double(stmt, 3, startedUnix_s);
+  bindText(stmt, 4, camera);
+  impl_->run(stmt, "create session");
+  return sqlite3_last_insert_rowid(impl_->db);
+}
+
+namespace {
+// Duration from the stored samples' device clock; the session row keeps it for listings.
+constexpr const char* kUpdateDuration =
+    "UPDATE sessions SET duration_s = coalesce((SELECT max(device_time_s) - min(device_time_s)"
+    " FROM samples WHERE session_id = ?1), 0) WHERE id = ?1";
+}  // namespace
+
+void Storage::finishSession(int64_t id, EndReason reason, bool cutShort) {
+  impl_->transaction(
+      [&] {
+        sqlite3_stmt* duration = impl_->prepare(kUpdateDuration);
+        sqlite3_bind_int64(duration, 1, id);
+        impl_->run(duration, "finish session");
+        sqlite3_stmt* stmt = impl_->prepare(
+            "UPDATE sessions SET state = 'queued', end_reason = ?, cut_short = ? WHERE id = ?");
+        bindText(stmt, 1, endReasonName(reason));
+        sqlite3_bind_int(stmt, 2, cutShort ? 1 : 0);
+        sqlite3_bind_int64(stmt, 3, id);
+        impl_->run(stmt, "finish session");
+      },
+      "finish session");
+}
+
+void Storage::setSessionState(int64_t id, SessionState state, const std::string& error) {
+  sqlite3_stmt* stmt = impl_->prepare("UPDATE sessions SET state = ?, error = ? WHERE id = ?");
+  bindText(stmt, 1, sessionStateName(state));
+  bindText(stmt, 2, error);
+  sqlite3_bind_int64(stmt, 3, id);
+  impl_->run(stmt, "set session state");
+}
+
+void Storage::setRecordingPath(int64_t id, const std::string& path) {
+  sqlite3_stmt* stmt = impl_->prepare("UPDATE sessions SET recording_path = ? WHERE id = ?");
+  bindText(stmt, 1, path);
+  sqlite3_bind_int64(stmt, 2, id);
+  impl_->run(stmt, "set recording path");
+}
+
+namespace {
+constexpr const char* kSessionColumns =
+    "SELECT id, coalesce(subject_id, 0), state, started_at, started_unix, duration_s,"
+    " end_reason, cut_short, camera, recording_path, error,"
+    " (SELECT count(*) FROM samples WHERE session_id = sessions.id) FROM sessions ";
+
+SessionInfo readSession(sqlite3_stmt* stmt) {
+  SessionInfo s;
+  s.id = sqlite3_column_int64(stmt, 0);
+  s.subjectId = sqlite3_column_int64(stmt, 1);
+  s.state = parseSessionState(columnText(stmt, 2));
+  s.startedAt = columnText(stmt, 3);
+  s.startedUnix_s = sqlite3_column_double(stmt, 4);
+  s.duration_s = sqlite3_column_double(stmt, 5);
+  s.endReason = parseEndReason(columnText(stmt, 6));
+  s.cutShort = sqlite3_column_int(stmt, 7) != 0;
+  s.camera = columnText(stmt, 8);
+  s.recordingPath = columnText(stmt, 9);
+  s.error = columnText(stmt, 10);
+  s.sampleCount = sqlite3_column_int64(stmt, 11);
+  return s;
+}
+}  // namespace
+
+std::optional<SessionInfo> Storage::session(int64_t id) {
+  static const std::string sql = std::string(kSessionColumns) + "WHERE id = ?";
+  sqlite3_stmt* stmt = impl_->prepare(sql.c_str());
+  sqlite3_bind_int64(stmt, 1, id);
+  std::optional<SessionInfo> out;
+  if (impl_->row(stmt, "read session")) out = readSession(stmt);
+  sqlite3_reset(stmt);
+  return out;
+}
+
+std::vector<SessionInfo> Storage::sessions(double sinceUnix_s, int limit) {
+  static const std::string sql =
+      std::string(kSessionColumns) + "WHERE started_unix >= ? ORDER BY id DESC LIMIT ?";
+  sqlite3_stmt* stmt = impl_->prepare(sql.c_str());
+  sqlite3_bind_double(stmt, 1, sinceUnix_s);
+  sqlite3_bind_int(stmt, 2, limit);
+  std::vector<SessionInfo> out;
+  while (impl_->row(stmt, "list sessions")) out.push_back(readSession(stmt));
+  sqlite3_reset(stmt);
+  return out;
+}
+
+bool Storage::deleteSession(int64_t id) {
+  sqlite3_stmt* stmt = impl_->prepare("DELETE FROM sessions WHERE id = ?");
+  sqlite3_bind_int64(stmt, 1, id);
+  impl_->run(stmt, "delete session");
+  return sqlite3_changes(impl_->db) > 0;
+}
+
+void Storage::insertSamples(int64_t sessionId, const std::vector<SampleRow>& rows) {
+  if (rows.empty()) return;
+  impl_->transaction(
+      [&] {
+        sqlite3_stmt* stmt = impl_->prepare(
+            "INSERT OR REPLACE INTO samples VALUES(?,?,?,?, ?,?,?,?,?,?, ?,?,?,?,?,?,"
+            " ?,?,?,?,?,?, ?,?,?,?)");
+        for (const SampleRow& r : rows) {
+          sqlite3_reset(stmt);
+          sqlite3_clear_bindings(stmt);
+          int i = 1;
+          sqlite3_bind_int64(stmt, i++, sessionId);
+          sqlite3_bind_int64(stmt, i++, r.frameNumber);
+          sqlite3_bind_double(stmt, i++, r.deviceTime_s);
+          sqlite3_bind_double(stmt, i++, r.hostTime_s);
+          for (const MarkerObservation& m : r.markers) {
+            bindReal(stmt, i++, m.u_px);
+            bindReal(stmt, i++, m.v_px);
+            bindReal(stmt, i++, m.position_m.x);
+            bindReal(stmt, i++, m.position_m.y);
+            bindReal(stmt, i++, m.position_m.z);
+            sqlite3_bind_int(stmt, i++, m.state);
+          }
+          for (int j = 0; j < 4; ++j) bindReal(stmt, i++, r.truthDeg ? (*r.truthDeg)[j] : kMissing);
+          impl_->run(stmt, "insert samples");
+        }
+      },
+      "insert samples");
+}
+
+std::vector<SampleRow> Storage::samples(int64_t sessionId) {
+  sqlite3_stmt* stmt = impl_->prepare("SELECT * FROM samples WHERE session_id = ? ORDER BY frame");
+  sqlite3_bind_int64(stmt, 1, sessionId);
+  std::vector<SampleRow> out;
+  while (impl_->row(stmt, "read samples")) {
+    SampleRow r;
+    int i = 1;
+    r.frameNumber = sqlite3_column_int64(stmt, i++);
+    r.deviceTime_s = sqlite3_column_double(stmt, i++);
+    r.hostTime_s = sqlite3_column_double(stmt, i++);
+    for (MarkerObservation& m : r.markers) {
+      m.u_px = columnReal(stmt, i++);
+      m.v_px = columnReal(stmt, i++);
+      m.position_m.x = columnReal(stmt, i++);
+      m.position_m.y = columnReal(stmt, i++);
+      m.position_m.z = columnReal(stmt, i++);
+      m.state = sqlite3_column_int(stmt, i++);
+    }
+    if (sqlite3_column_type(stmt, i) != SQLITE_NULL) {
+      std::array<double, 4> truth;
+      for (int j = 0; j < 4; ++j) truth[j] = columnReal(stmt, i + j);
+      r.truthDeg = truth;
+    }
+    out.push_back(r);
+  }
+  sqlite3_reset(stmt);
+  return out;
+}
+
+int64_t Storage::sampleCount(int64_t sessionId) {
+  sqlite3_stmt* stmt = impl_->prepare("SELECT count(*) FROM samples WHERE session_id = ?");
+  sqlite3_bind_int64(stmt, 1, sessionId);
+  const int64_t n = impl_->row(stmt, "count samples") ? sqlite3_column_int64(stmt, 0) : 0;
+  sqlite3_reset(stmt);
+  return n;
+}
+
+void Storage::storeResult(int64_t sessionId, const SessionResult& result) {
+  impl_->transaction(
+      [&] {
+        for (const char* sql : {"DELETE FROM angles WHERE session_id = ?",
+                                "DELETE FROM joint_summary WHERE session_id = ?",
+                                "DELETE FROM reports WHERE session_id = ?",
+                                "DELETE FROM result_files WHERE session_id = ?"}) {
+          sqlite3_stmt* stmt = impl_->prepare(sql);
+          sqlite3_bind_int64(stmt, 1, sessionId);
+          impl_->run(stmt, "replace result");
+        }
+        sqlite3_stmt* angle = impl_->prepare("INSERT INTO angles VALUES(?,?,?,?,?,?,?)");
+        for (size_t k = 0; k < result.angles.size(); ++k) {
+          sqlite3_reset(angle);
+          sqlite3_bind_int64(angle, 1, sessionId);
+          sqlite3_bind_int64(angle, 2, static_cast<int64_t>(k));
+          sqlite3_bind_double(angle, 3, result.angles[k].time_s);
+          for (int j = 0; j < 4; ++j) bindReal(angle, 4 + j, result.angles[k].anglesDeg[j]);
+          impl_->run(angle, "store angles");
+        }
+        sqlite3_stmt* joint = impl_->prepare("INSERT INTO joint_summary VALUES(?,?,?,?,?)");
+        for (const JointSummary& s : result.summary) {
+          sqlite3_reset(joint);
+          sqlite3_bind_int64(joint, 1, sessionId);
+          bindText(joint, 2, s.joint);
+          sqlite3_bind_double(joint, 3, s.min_deg);
+          sqlite3_bind_double(joint, 4, s.max_deg);
+          sqlite3_bind_double(joint, 5, s.range_deg);
+          impl_->run(joint, "store joint summary");
+        }
+        sqlite3_stmt* report = impl_->prepare("INSERT INTO reports VALUES(?,?,?)");
+        sqlite3_bind_int64(report, 1, sessionId);
+        bindText(report, 2, result.reportJson);
+        bindText(report, 3, isoUtc(nowUnix()));
+        impl_->run(report, "store report");
+        sqlite3_stmt* file = impl_->prepare("INSERT INTO result_files VALUES(?,?,?)");
+        for (const auto& [fileName, content] : result.files) {
+          sqlite3_reset(file);
+          sqlite3_bind_int64(file, 1, sessionId);
+          bindText(file, 2, fileName);
+          sqlite3_bind_blob(file, 3, content.data(), static_cast<int>(content.size()),
+                            SQLITE_TRANSIENT);
+          impl_->run(file, "store result files");
+        }
+      },
+      "store result");
+}
+
+std::vector<AngleRow> Storage::angles(int64_t sessionId) {
+  sqlite3_stmt* stmt = impl_->prepare(
+      "SELECT time_s, shoulder_flexion_deg, shoulder_abduction_deg, shoulder_rotation_deg,"
+      " elbow_flexion_deg FROM angles WHERE session_id = ? ORDER BY sample");
+  sqlite3_bind_int64(stmt, 1, sessionId);
+  std::vector<AngleRow> out;
+  while (impl_->row(stmt, "read angles")) {
+    AngleRow r;
+    r.time_s = sqlite3_column_double(stmt, 0);
+    for (int j = 0; j < 4; ++j) r.anglesDeg[j] = columnReal(stmt, 1 + j);
+    out.push_back(r);
+  }
+  sqlite3_reset(stmt);
+  return out;
+}
+
+std::vector<AngleRow> Storage::truthAngles(int64_t sessionId) {
+  sqlite3_stmt* stmt = impl_->prepare(
+      "SELECT device_time_s, truth0_deg, truth1_deg, truth2_deg, truth3_deg FROM samples"
+      " WHERE session_id = ? AND truth0_deg IS NOT NULL ORDER BY frame");
+  sqlite3_bind_int64(stmt, 1, sessionId);
+  std::vector<AngleRow> out;
+  while (impl_->row(stmt, "read truth")) {
+    AngleRow r;
+    r.time_s = sqlite3_column_double(stmt, 0);
+    for (int j = 0; j < 4; ++j) r.anglesDeg[j] = columnReal(stmt, 1 + j);
+    out.push_back(r);
+  }
+  sqlite3_reset(stmt);
+  return out;
+}
+
+std::vector<JointSummary> Storage::jointSummary(int64_t sessionId) {
+  sqlite3_stmt* stmt = impl_->prepare(
+      "SELECT joint, min_deg, max_deg, range_deg FROM joint_summary WHERE session_id = ?");
+  sqlite3_bind_int64(stmt, 1, sessionId);
+  std::vector<JointSummary> out;
+  while (impl_->row(stmt, "read joint summary")) {
+    out.push_back({columnText(stmt, 0), sqlite3_column_double(stmt, 1),
+                   sqlite3_column_double(stmt, 2), sqlite3_column_double(stmt, 3)});
+  }
+  sqlite3_reset(stmt);
+  // In kinematics.md order rather than alphabetical.
+  std::vector<JointSummary> ordered;
+  for (const char* name : kJointNames)
+    for (const JointSummary& s : out)
+      if (s.joint == name) ordered.push_back(s);
+  for (const JointSummary& s : out) {
+    bool known = false;
+    for (const char* name : kJointNames) known = known || s.joint == name;
+    if (!known) ordered.push_back(s);
+  }
+  return ordered;
+}
+
+std::optional<std::string> Storage::resultFile(int64_t sessionId, const std::string& fileName) {
+  sqlite3_stmt* stmt =
+      impl_->prepare("SELECT content FROM result_files WHERE session_id = ? AND name = ?");
+  sqlite3_bind_int64(stmt, 1, sessionId);
+  bindText(stmt, 2, fileName);
+  std::optional<std::string> out;
+  if (impl_->row(stmt, "read result file")) {
+    const void* data = sqlite3_column_blob(stmt, 0);
+    const int size = sqlite3_column_bytes(stmt, 0);
+    out = std::string(static_cast<const char*>(data), static_cast<size_t>(size));
+  }
+  sqlite3_reset(stmt);
+  return out;
+}
+
+int64_t Storage::enqueueJob(int64_t sessionId) {
+  int64_t id = 0;
+  impl_->transaction(
+      [&] {
+        sqlite3_stmt* existing = impl_->prepare(
+            "SELECT id FROM jobs WHERE session_id = ? AND state IN ('queued', 'running')");
+        sqlite3_bind_int64(existing, 1, sessionId);
+        if (impl_->row(existing, "enqueue job")) id = sqlite3_column_int64(existing, 0);
+        sqlite3_reset(existing);
+        if (id != 0) return;
+        const std::string now = isoUtc(nowUnix());
+        sqlite3_stmt* stmt = impl_->prepare(
+            "INSERT INTO jobs(session_id, state, queued_at, updated_at) VALUES(?, 'queued', ?, ?)");
+        sqlite3_bind_int64(stmt, 1, sessionId);
+        bindText(stmt, 2, now);
+        bindText(stmt, 3, now);
+        impl_->run(stmt, "enqueue job");
+        id = sqlite3_last_insert_rowid(impl_->db);
+      },
+      "enqueue job");
+  return id;
+}
+
+namespace {
+constexpr const char* kJobColumns = "SELECT id, session_id, state, tries, error FROM jobs ";
+
+JobInfo readJob(sqlite3_stmt* stmt) {
+  JobInfo j;
+  j.id = sqlite3_column_int64(stmt, 0);
+  j.sessionId = sqlite3_column_int64(stmt, 1);
+  j.state = parseJobState(columnText(stmt, 2));
+  j.tries = sqlite3_column_int(stmt, 3);
+  j.error = columnText(stmt, 4);
+  return j;
+}
+}  // namespace
+
+std::optional<JobInfo> Storage::claimNextJob() {
+  std::optional<JobInfo> claimed;
+  impl_->transaction(
+      [&] {
+        static const std::string sql =
+            std::string(kJobColumns) + "WHERE state = 'queued' ORDER BY id LIMIT 1";
+        sqlite3_stmt* next = impl_->prepare(sql.c_str());
+        if (impl_->row(next, "claim job")) claimed = readJob(next);
+        sqlite3_reset(next);
+        if (!claimed) return;
+        sqlite3_stmt* job = impl_->prepare(
+            "UPDATE jobs SET state = 'running', tries = tries + 1, updated_at = ? WHERE id = ?");
+        bindText(job, 1, isoUtc(nowUnix()));
+        sqlite3_bind_int64(job, 2, claimed->id);
+        impl_->run(job, "claim job");
+        sqlite3_stmt* session =
+            impl_->prepare("UPDATE sessions SET state = 'processing' WHERE id = ?");
+        sqlite3_bind_int64(session, 1, claimed->sessionId);
+        impl_->run(session, "claim job");
+        claimed->state = JobState::Running;
+        claimed->tries += 1;
+      },
+      "claim job");
+  return claimed;
+}
+
+void Storage::finishJob(int64_t jobId, bool succeeded, const std::string& error, int maxTries) {
+  impl_->transaction(
+      [&] {
+        const std::optional<JobInfo> j = job(jobId);
+        if (!j) return;
+        const JobState next = succeeded              ? JobState::Done
+                              : j->tries >= maxTries ? JobState::Failed
+                                                     : JobState::Queued;
+        sqlite3_stmt* stmt =
+            impl_->prepare("UPDATE jobs SET state = ?, error = ?, updated_at = ? WHERE id = ?");
+        bindText(stmt, 1, jobStateName(next));
+        bindText(stmt, 2, error);
+        bindText(stmt, 3, isoUtc(nowUnix()));
+        sqlite3_bind_int64(stmt, 4, jobId);
+        impl_->run(stmt, "finish job");
+        const SessionState sessionState = next == JobState::Done     ? SessionState::Done
+                                          : next == JobState::Failed ? SessionState::Failed
+                                                                     : SessionState::Queued;
+        setSessionState(j->sessionId, sessionState, succeeded ? "" : error);
+      },
+      "finish job");
+}
+
+void Storage::requeueJob(int64_t jobId) {
+  impl_->transaction(
+      [&] {
+        const std::optional<JobInfo> j = job(jobId);
+        if (!j) return;
+        sqlite3_stmt* stmt = impl_->prepare(
+            "UPDATE jobs SET state = 'queued', tries = max(tries - 1, 0), updated_at = ?"
+            " WHERE id = ?");
+        bindText(stmt, 1, isoUtc(nowUnix()));
+        sqlite3_bind_int64(stmt, 2, jobId);
+        impl_->run(stmt, "requeue job");
+        setSessionState(j->sessionId, SessionState::Queued);
+      },
+      "requeue job");
+}
+
+std::optional<JobInfo> Storage::job(int64_t jobId) {
+  static const std::string sql = std::string(kJobColumns) + "WHERE id = ?";
+  sqlite3_stmt* stmt = impl_->prepare(sql.c_str());
+  sqlite3_bind_int64(stmt, 1, jobId);
+  std::optional<JobInfo> out;
+  if (impl_->row(stmt, "read job")) out = readJob(stmt);
+  sqlite3_reset(stmt);
+  return out;
+}
+
+std::optional<JobInfo> Storage::jobForSession(int64_t sessionId) {
+  static const std::string sql =
+      std::string(kJobColumns) + "WHERE session_id = ? ORDER BY id DESC LIMIT 1";
+  sqlite3_stmt* stmt = impl_->prepare(sql.c_str());
+  sqlite3_bind_int64(stmt, 1, sessionId);
+  std::optional<JobInfo> out;
+  if (impl_->row(stmt, "read job")) out = readJob(stmt);
+  sqlite3_reset(stmt);
+  return out;
+}
+
+int Storage::queueLength() {
+  sqlite3_stmt* stmt =
+      impl_->prepare("SELECT count(*) FROM jobs WHERE state IN ('queued', 'running')");
+  const int n = impl_->row(stmt, "count jobs") ? sqlite3_column_int(stmt, 0) : 0;
+  sqlite3_reset(stmt);
+  return n;
+}
+
+RecoveryReport Storage::recoverAfterCrash(int maxTries) {
+  RecoveryReport report;
+  impl_->transaction(
+      [&] {
+        // Sessions that were recording when the process died: keep what was committed.
+        sqlite3_stmt* open = impl_->prepare("SELECT id FROM sessions WHERE state = 'recording'");
+        std::vector<int64_t> cut;
+        while (impl_->row(open, "recover sessions")) cut.push_back(sqlite3_column_int64(open, 0));
+        sqlite3_reset(open);
+        for (int64_t id : cut) {
+          sqlite3_stmt* duration = impl_->prepare(kUpdateDuration);
+          sqlite3_bind_int64(duration, 1, id);
+          impl_->run(duration, "recover sessions");
+          sqlite3_stmt* stmt = impl_->prepare(
+              "UPDATE sessions SET state = 'interrupted', end_reason = 'interrupted',"
+              " cut_short = 1 WHERE id = ?");
+          sqlite3_bind_int64(stmt, 1, id);
+          impl_->run(stmt, "recover sessions");
+        }
+        report.interruptedSessions = static_cast<int>(cut.size());
+        // Jobs that were running: a try was used; give up when none are left.
+        static const std::string runningSql = std::string(kJobColumns) + "WHERE state = 'running'";
+        sqlite3_stmt* running = impl_->prepare(runningSql.c_str());
+        std::vector<JobInfo> jobs;
+        while (impl_->row(running, "recover jobs")) jobs.push_back(readJob(running));
+        sqlite3_reset(running);
+        for (const JobInfo& j : jobs) {
+          const bool failed = j.tries >= maxTries;
+          const std::string reason =
+              "interrupted " + std::to_string(j.tries) + " times (daemon stopped while running)";
+          sqlite3_stmt* stmt =
+              impl_->prepare("UPDATE jobs SET state = ?, error = ?, updated_at = ? WHERE id = ?");
+          bindText(stmt, 1, failed ? "failed" : "queued");
+          bindText(stmt, 2, failed ? reason : "");
+          bindText(stmt, 3, isoUtc(nowUnix()));
+          sqlite3_bind_int64(stmt, 4, j.id);
+          impl_->run(stmt, "recover jobs");
+          setSessionState(j.sessionId, failed ? SessionState::Failed : SessionState::Queued,
+                          failed ? reason : "");
+          (failed ? report.failedJobs : report.requeuedJobs) += 1;
+        }
+        // Cut sessions stay processable: queue them (after the state update above, so that
+        // their state reads "interrupted" until a job claims them).
+        for (int64_t id : cut) {
+          const std::string now = isoUtc(nowUnix());
+          sqlite3_stmt* stmt = impl_->prepare(
+              "INSERT INTO jobs(session_id, state, queued_at, updated_at)"
+              " SELECT ?1, 'queued', ?2, ?2 WHERE NOT EXISTS (SELECT 1 FROM jobs WHERE"
+              " session_id = ?1 AND state IN ('queued', 'running'))");
+          sqlite3_bind_int64(stmt, 1, id);
+          bindText(stmt, 2, now);
+          impl_->run(stmt, "recover sessions");
+        }
+      },
+      "recover after crash");
+  return report;
+}
+
+}  // namespace armcap::daemon

@@ -1,0 +1,322 @@
+// Tests of the SQLite storage: migrations, sessions, samples, results, jobs, kill -9.
+#include <armcap/daemon/sample_writer.h>
+#include <armcap/daemon/storage.h>
+
+#include <gtest/gtest.h>
+
+#include <signal.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <random>
+#include <string>
+
+using namespace armcap::daemon;
+namespace fs = std::filesystem;
+
+namespace {
+
+// A fresh state directory per test, removed afterwards.
+class StorageTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    dir_ = fs::temp_directory_path() /
+           ("armcap-storage-" + std::to_string(::getpid()) + "-" +
+            ::testing::UnitTest::GetInstance()->current_test_info()->name());
+    fs::remove_all(dir_);
+    fs::create_directories(dir_);
+  }
+  void TearDown() override { fs::remove_all(dir_); }
+  std::string db() const { return (dir_ / "armcap.db").string(); }
+
+  fs::path dir_;
+};
+
+SampleRow makeSample(int64_t frame) {
+  SampleRow r;
+  r.frameNumber = frame;
+  r.deviceTime_s = 100.0 + frame / 30.0;
+  r.hostTime_s = 5000.0 + frame / 30.0;
+  for (int m = 0; m < kMarkerCount; ++m) {
+    r.markers[m].u_px = 100.0 + m + frame;
+    r.markers[m].v_px = 200.0 + m;
+    r.markers[m].position_m = {0.1 * m, -0.2, 1.5};
+    r.markers[m].state = 1 + (m % 2);
+  }
+  return r;
+}
+
+}  // namespace
+
+TEST_F(StorageTest, NewDatabaseIsWalAtCurrentVersion) {
+  Storage storage(db());
+  EXPECT_EQ(storage.schemaVersion(), Storage::currentSchemaVersion());
+  EXPECT_GE(Storage::currentSchemaVersion(), 2);
+  EXPECT_EQ(storage.integrityCheck(), "ok");
+  EXPECT_TRUE(fs::exists(db() + "-wal"));
+}
+
+TEST_F(StorageTest, MigratesAnOlderSchemaKeepingItsData) {
+  // A version-1 file with one finished session, as the first release wrote it.
+  Storage::createAtVersion(db(), 1,
+                           "INSERT INTO sessions(id, state, started_at, started_unix, duration_s)"
+                           " VALUES(7, 'done', '2026-01-01T00:00:00Z', 1767225600, 12.5);");
+  Storage storage(db());
+  EXPECT_EQ(storage.schemaVersion(), Storage::currentSchemaVersion());
+  const auto info = storage.session(7);
+  ASSERT_TRUE(info);
+  EXPECT_EQ(info->state, SessionState::Done);
+  EXPECT_DOUBLE_EQ(info->duration_s, 12.5);
+  EXPECT_EQ(storage.sessions(1767225600, 10).size(), 1u);  // uses the version-2 index
+  EXPECT_EQ(storage.integrityCheck(), "ok");
+}
+
+TEST_F(StorageTest, RefusesASchemaNewerThanThisBuild) {
+  const int newer = Storage::currentSchemaVersion() + 1;
+  Storage::createAtVersion(db(), newer);
+  try {
+    Storage storage(db());
+    FAIL() << "opened a newer schema";
+  } catch (const StorageError& e) {
+    EXPECT_EQ(std::string(e.what()), db() + ": database schema version " + std::to_string(newer) +
+                                         " is newer than this armcapd (" +
+                                         std::to_string(newer - 1) + "): upgrade armcapd");
+  }
+}
+
+TEST_F(StorageTest, UnopenableFileIsAStorageError) {
+  EXPECT_THROW(Storage("/nonexistent/dir/armcap.db"), StorageError);
+}
+
+TEST_F(StorageTest, SessionLifeCycleAndListing) {
+  Storage storage(db());
+  SubjectRow subject;
+  subject.name = "P01";
+  subject.upperArmLength_m = 0.3;
+  const int64_t subjectId = storage.addSubject(subject);
+  ASSERT_TRUE(storage.subject(subjectId));
+  EXPECT_EQ(storage.subject(subjectId)->name, "P01");
+  EXPECT_DOUBLE_EQ(storage.subject(subjectId)->upperArmLength_m, 0.3);
+
+  const int64_t a = storage.createSession(subjectId, "sim", 1765522862.0);
+  const int64_t b = storage.createSession(subjectId, "sim", 1765522962.0);
+  auto info = storage.session(a);
+  ASSERT_TRUE(info);
+  EXPECT_EQ(info->state, SessionState::Recording);
+  EXPECT_EQ(info->startedAt, "2025-12-12T07:01:02Z");
+  std::vector<SampleRow> rows;
+  for (int k = 0; k < 61; ++k) rows.push_back(makeSample(k));
+  storage.insertSamples(a, rows);
+  storage.finishSession(a, EndReason::CameraLost, true);
+  info = storage.session(a);
+  EXPECT_EQ(info->state, SessionState::Queued);
+  EXPECT_EQ(info->endReason, EndReason::CameraLost);
+  EXPECT_TRUE(info->cutShort);
+  EXPECT_NEAR(info->duration_s, 2.0, 1e-9);  // 60 intervals of 1/30 s
+  EXPECT_EQ(info->sampleCount, 61);
+
+  const auto all = storage.sessions(0, 10);
+  ASSERT_EQ(all.size(), 2u);
+  EXPECT_EQ(all[0].id, b);  // newest first
+  EXPECT_EQ(storage.sessions(1765522900.0, 10).size(), 1u);
+  EXPECT_EQ(storage.sessions(0, 1).size(), 1u);
+
+  storage.enqueueJob(a);
+  EXPECT_TRUE(storage.deleteSession(a));
+  EXPECT_FALSE(storage.session(a));
+  EXPECT_EQ(storage.sampleCount(a), 0);  // cascaded
+  EXPECT_EQ(storage.queueLength(), 0);
+  EXPECT_FALSE(storage.deleteSession(a));
+}
+
+TEST_F(StorageTest, SamplesRoundTripWithMissingMarkersAndTruth) {
+  Storage storage(db());
+  const int64_t id = storage.createSession(0, "sim", 1.7e9);
+  SampleRow seen = makeSample(0);
+  SampleRow hidden = makeSample(1);
+  hidden.markers[1] = MarkerObservation{};  // elbow lost: NaN everywhere, state 0
+  hidden.truthDeg = std::array<double, 4>{10.5, -3.25, 0, 90};
+  storage.insertSamples(id, {seen, hidden});
+  const auto back = storage.samples(id);
+  ASSERT_EQ(back.size(), 2u);
+  EXPECT_DOUBLE_EQ(back[0].deviceTime_s, seen.deviceTime_s);
+  EXPECT_DOUBLE_EQ(back[0].markers[2].u_px, seen.markers[2].u_px);
+  EXPECT_DOUBLE_EQ(back[0].markers[2].position_m.x, 0.2);
+  EXPECT_EQ(back[0].markers[1].state, 2);
+  EXPECT_FALSE(back[0].truthDeg);
+  EXPECT_TRUE(std::isnan(back[1].markers[1].u_px));
+  EXPECT_TRUE(std::isnan(back[1].markers[1].position_m.z));
+  EXPECT_EQ(back[1].markers[1].state, 0);
+  ASSERT_TRUE(back[1].truthDeg);
+  EXPECT_DOUBLE_EQ((*back[1].truthDeg)[1], -3.25);
+  const auto truth = storage.truthAngles(id);
+  ASSERT_EQ(truth.size(), 1u);
+  EXPECT_DOUBLE_EQ(truth[0].time_s, hidden.deviceTime_s);
+  EXPECT_DOUBLE_EQ(truth[0].anglesDeg[3], 90);
+}
+
+TEST_F(StorageTest, ResultsReplaceEarlierResults) {
+  Storage storage(db());
+  const int64_t id = storage.createSession(0, "sim", 1.7e9);
+  SessionResult result;
+  result.angles = {{0.0, {1, 2, 3, 4}}, {1.0 / 30, {1.5, kMissing, 3, 4}}};
+  result.summary = {{"elbow_flexion", 4, 4, 0}, {"shoulder_flexion", 1, 1.5, 0.5}};
+  result.reportJson = "{\"ok\": true}";
+  result.files = {{"angles.csv", "time_s,...\n"}};
+  storage.storeResult(id, result);
+  storage.storeResult(id, result);  // again: no duplicate rows
+  const auto angles = storage.angles(id);
+  ASSERT_EQ(angles.size(), 2u);
+  EXPECT_TRUE(std::isnan(angles[1].anglesDeg[1]));
+  EXPECT_DOUBLE_EQ(angles[1].anglesDeg[0], 1.5);
+  const auto summary = storage.jointSummary(id);
+  ASSERT_EQ(summary.size(), 2u);
+  EXPECT_EQ(summary[0].joint, "shoulder_flexion");  // kinematics.md order
+  EXPECT_EQ(storage.resultFile(id, "angles.csv").value(), "time_s,...\n");
+  EXPECT_FALSE(storage.resultFile(id, "nope"));
+}
+
+TEST_F(StorageTest, JobsRetryThenFailWithTheirReason) {
+  Storage storage(db());
+  const int64_t s = storage.createSession(0, "sim", 1.7e9);
+  storage.finishSession(s, EndReason::Button, false);
+  const int64_t j = storage.enqueueJob(s);
+  EXPECT_EQ(storage.enqueueJob(s), j);  // no duplicate while queued
+  EXPECT_EQ(storage.queueLength(), 1);
+  for (int attempt = 1; attempt <= 3; ++attempt) {
+    auto claimed = storage.claimNextJob();
+    ASSERT_TRUE(claimed);
+    EXPECT_EQ(claimed->tries, attempt);
+    EXPECT_EQ(storage.session(s)->state, SessionState::Processing);
+    EXPECT_FALSE(storage.claimNextJob());  // one at a time
+    storage.finishJob(j, false, "IK diverged", 3);
+  }
+  EXPECT_EQ(storage.job(j)->state, JobState::Failed);
+  EXPECT_EQ(storage.job(j)->error, "IK diverged");
+  EXPECT_EQ(storage.session(s)->state, SessionState::Failed);
+  EXPECT_EQ(storage.session(s)->error, "IK diverged");
+  EXPECT_EQ(storage.queueLength(), 0);
+  // Queued again by hand (POST /process): a new job.
+  const int64_t again = storage.enqueueJob(s);
+  EXPECT_NE(again, j);
+  storage.claimNextJob();
+  storage.requeueJob(again);  // a recording started: no try is used up
+  EXPECT_EQ(storage.job(again)->tries, 0);
+  storage.claimNextJob();
+  storage.finishJob(again, true, "", 3);
+  EXPECT_EQ(storage.session(s)->state, SessionState::Done);
+}
+
+TEST_F(StorageTest, RecoveryAfterCrashInterruptsAndRequeues) {
+  const int64_t maxTries = 2;
+  {
+    Storage storage(db());
+    const int64_t recording = storage.createSession(0, "sim", 1.7e9);
+    storage.insertSamples(recording, {makeSample(0), makeSample(30)});
+    const int64_t done = storage.createSession(0, "sim", 1.7e9);
+    storage.finishSession(done, EndReason::Button, false);
+    storage.enqueueJob(done);
+    storage.claimNextJob();  // running when the "crash" happens
+  }
+  Storage storage(db());
+  RecoveryReport report = storage.recoverAfterCrash(maxTries);
+  EXPECT_EQ(report.interruptedSessions, 1);
+  EXPECT_EQ(report.requeuedJobs, 1);
+  EXPECT_EQ(report.failedJobs, 0);
+  EXPECT_EQ(storage.session(1)->state, SessionState::Interrupted);
+  EXPECT_TRUE(storage.session(1)->cutShort);
+  EXPECT_EQ(storage.session(1)->endReason, EndReason::Interrupted);
+  EXPECT_NEAR(storage.session(1)->duration_s, 1.0, 1e-9);
+  EXPECT_EQ(storage.session(2)->state, SessionState::Queued);
+  EXPECT_EQ(storage.queueLength(), 2);  // the cut session is queued too
+  // Second crash while the requeued job runs: its tries are used up.
+  auto first = storage.claimNextJob();
+  ASSERT_TRUE(first);
+  EXPECT_EQ(first->sessionId, 2);
+  EXPECT_EQ(first->tries, 2);
+  report = storage.recoverAfterCrash(maxTries);
+  EXPECT_EQ(report.failedJobs, 1);
+  EXPECT_EQ(storage.session(2)->state, SessionState::Failed);
+  EXPECT_NE(storage.session(2)->error.find("interrupted 2 times"), std::string::npos);
+}
+
+TEST_F(StorageTest, SampleWriterBatchesAndFlushes) {
+  const int64_t id = Storage(db()).createSession(0, "sim", 1.7e9);
+  SampleWriterSettings settings;
+  settings.batchInterval_s = 0.2;
+  settings.batchMaxSamples = 10;
+  SampleWriter writer(db(), settings);
+  for (int k = 0; k < 95; ++k) EXPECT_TRUE(writer.push(id, makeSample(k)));
+  writer.flush();
+  Storage reader(db());
+  EXPECT_EQ(reader.sampleCount(id), 95);
+  const SampleWriterStats stats = writer.stats();
+  EXPECT_EQ(stats.written, 95u);
+  EXPECT_EQ(stats.dropped, 0u);
+  EXPECT_GE(stats.batches, 1u);
+  EXPECT_LE(stats.batches, 95u);
+  // A lone sample still reaches the disk within the batch interval, without flush().
+  writer.push(id, makeSample(1000));
+  for (int i = 0; i < 50 && reader.sampleCount(id) < 96; ++i) ::usleep(20000);
+  EXPECT_EQ(reader.sampleCount(id), 96);
+}
+
+TEST_F(StorageTest, SampleWriterDropsInsteadOfBlockingWhenFull) {
+  const int64_t id = Storage(db()).createSession(0, "sim", 1.7e9);
+  SampleWriterSettings settings;
+  settings.batchInterval_s = 1.0;
+  settings.batchMaxSamples = 100000;  // never wakes early
+  settings.maxQueued = 5;
+  SampleWriter writer(db(), settings);
+  int accepted = 0;
+  for (int k = 0; k < 8; ++k) accepted += writer.push(id, makeSample(k)) ? 1 : 0;
+  EXPECT_EQ(accepted, 5);
+  EXPECT_EQ(writer.stats().dropped, 3u);
+}
+
+// kill -9 a writer at random moments: every batch it reported committed must survive and
+// the file must pass PRAGMA integrity_check.
+TEST_F(StorageTest, KillNineNeverLosesCommittedSamples) {
+  std::mt19937 random(1234);
+  int64_t frame = 0;
+  { Storage(db()).createSession(0, "sim", 1.7e9); }
+  for (int round = 0; round < 8; ++round) {
+    int pipeFds[2];
+    ASSERT_EQ(::pipe(pipeFds), 0);
+    const int64_t firstFrame = frame;
+    const pid_t child = ::fork();
+    ASSERT_GE(child, 0);
+    if (child == 0) {
+      ::close(pipeFds[0]);
+      Storage storage(db());
+      for (int64_t f = firstFrame;; f += 20) {
+        std::vector<SampleRow> rows;
+        for (int k = 0; k < 20; ++k) rows.push_back(makeSample(f + k));
+        storage.insertSamples(1, rows);
+        const int64_t committedUpTo = f + 20;
+        if (::write(pipeFds[1], &committedUpTo, sizeof committedUpTo) != sizeof committedUpTo)
+          ::_exit(1);
+      }
+    }
+    ::close(pipeFds[1]);
+    ::usleep(20000 + random() % 150000);
+    ::kill(child, SIGKILL);
+    int status = 0;
+    ::waitpid(child, &status, 0);
+    int64_t reported = firstFrame;
+    int64_t value = 0;
+    while (::read(pipeFds[0], &value, sizeof value) == sizeof value) reported = value;
+    ::close(pipeFds[0]);
+
+    Storage storage(db());
+    ASSERT_EQ(storage.integrityCheck(), "ok") << "round " << round;
+    const int64_t count = storage.sampleCount(1);
+    EXPECT_GE(count, reported) << "round " << round << ": committed samples lost";
+    EXPECT_EQ(count % 20, 0) << "half a transaction is visible";
+    frame = count;
+  }
+  EXPECT_GT(frame, 0);
+}
