@@ -6,3 +6,6 @@ target_link_libraries(vision_synthetic_scene PUBLIC algo_vision opencv_core open
 
 armcap_test(test_vision_tracker SOURCES test_tracker_synthetic.cpp
   LIBS vision_synthetic_scene algo_vision opencv_core LABELS unit)
+
+armcap_test(test_vision_photos SOURCES test_detector_photos.cpp
+  LIBS algo_vision opencv_core opencv_imgcodecs LABELS golden)

@@ -80,8 +80,8 @@ TEST(TrackerSynthetic, SmallMovingTiltedMarkersAreLocatedInAlmostEveryFrame) {
   const double median = percentile(s.centreError_px, 0.5), p95 = percentile(s.centreError_px, 0.95);
   std::printf("centre error: median %.3f px, 95%% %.3f px, max %.3f px\n", median, p95,
               percentile(s.centreError_px, 1.0));
-  EXPECT_LT(median, 0.25);
-  EXPECT_LT(p95, 0.8);
+  EXPECT_LT(median, 0.15);  // measured 0.07 px
+  EXPECT_LT(p95, 0.5);      // measured 0.19 px
 }
 
 TEST(TrackerSynthetic, OcclusionGivesLostSamplesAndRecoversWithinTwoFrames) {

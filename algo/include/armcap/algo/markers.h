@@ -55,8 +55,10 @@ struct DetectorParams {
   double maxMarkerPerimeterRate = 4.0;
   double polygonalApproxAccuracyRate = 0.05;
   int minDistanceToBorder_px = 1;
-  CornerRefinement cornerRefinement = CornerRefinement::Subpixel;
-  int cornerRefinementWinSize_px = 3;  ///< half window of the sub-pixel refinement
+  /// Contour: on synthetic 15-22 px markers (2x ROIs) the centre error was median 0.07 px,
+  /// 95% 0.27 px, against 0.12 / 0.38 (Subpixel, window 3) and 0.23 / 0.51 (None).
+  CornerRefinement cornerRefinement = CornerRefinement::Contour;
+  int cornerRefinementWinSize_px = 3;  ///< half window of the Subpixel refinement
   int cornerRefinementMaxIterations = 30;
   double cornerRefinementMinAccuracy_px = 0.01;
   /// Pixels per cell when the marker is resampled for decoding (3 px cells at 1.5 m).
