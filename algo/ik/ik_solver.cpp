@@ -521,7 +521,8 @@ IkResult solveIk(const IkInput& input, const IkSettings& settings, const IkProgr
         for (int i = 0; i < 4; ++i)
           if (std::fabs(p.postureRef[t][i] - oldRefs[t][i]) > 1e-9) dirty[t] = 1;
     const double next = objective(p, theta).total();
-    const bool converged = cost - next <= settings.sweepRelativeTolerance * std::fabs(cost);
+    const bool converged =
+        std::fabs(cost - next) <= settings.sweepRelativeTolerance * std::fabs(cost);
     cost = next;
     if (!any || converged) break;
   }
@@ -545,7 +546,7 @@ IkResult solveIk(const IkInput& input, const IkSettings& settings, const IkProgr
     }
   const std::size_t window = static_cast<std::size_t>(settings.refinementWindowSamples);
   const std::size_t stride = std::max<std::size_t>(1, window / 2);
-  for (std::size_t t = 0; t < n;) {
+  for (std::size_t t = 0; settings.refineWindows && t < n;) {
     if (t % 256 == 0) report(progress, 0.8 + 0.2 * t / n);
     if (!mark[t]) {
       ++t;

@@ -2,3 +2,6 @@
 
 # model: forward kinematics, Jacobians, inverse dynamics (ns per call)
 armcap_bench(bench_model SOURCES model_bench.cpp LIBS algo_model benchmark::benchmark)
+
+# ik: the constrained IK on 10 s / 60 s / 600 s sessions (time, windows, memory)
+armcap_bench(bench_ik SOURCES bench_ik.cpp LIBS algo_ik algo_signal)
