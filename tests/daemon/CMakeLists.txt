@@ -7,3 +7,7 @@ armcap_test(daemon_storage_test
   SOURCES storage_test.cpp
   LIBS daemon_storage
   LABELS system)
+armcap_test(daemon_core_test
+  SOURCES session_machine_test.cpp
+  LIBS daemon_core
+  LABELS unit)

@@ -1,0 +1,92 @@
+// The appliance's session state machine: what a button press, a REST call or a lost camera does.
+#pragma once
+
+#include <armcap/daemon/storage.h>
+
+#include <string>
+
+namespace armcap::daemon {
+
+/// What the box is doing (GET /api/v1/status "state"; the LEDs render it).
+enum class BoxState { Idle, Recording, Processing, Fault };
+const char* boxStateName(BoxState state);
+
+enum class SessionEvent {
+  ButtonPress,     ///< the start/stop button (toggles)
+  StartRequest,    ///< POST /api/v1/sessions/start
+  StopRequest,     ///< POST /api/v1/sessions/stop
+  MaxDuration,     ///< [session] max_duration_s reached
+  CameraLost,      ///< the capture thread lost (or could not open) the camera
+  CameraRestored,  ///< the capture thread streams again
+  JobStarted,      ///< the job thread began processing a session
+  JobFinished,     ///< ... and ended (done, failed or cancelled)
+  Shutdown,        ///< SIGTERM
+};
+const char* sessionEventName(SessionEvent event);
+
+/// The answer to one event: the next state and what the daemon must do about it.
+struct Transition {
+  BoxState next = BoxState::Idle;
+  bool accepted = true;  ///< false: nothing changes; rejection says why (REST 409)
+  std::string rejection;
+  bool startSession = false;  ///< open a new session and start storing samples
+  bool stopSession = false;   ///< close the open session (kept, queued for processing)
+  EndReason endReason = EndReason::None;
+  bool cutShort = false;   ///< the session ended before the user stopped it
+  bool cancelJob = false;  ///< ask the running job to give up (it is requeued, try refunded)
+};
+
+/// The table below is the whole behaviour; tests/daemon/session_machine_test.cpp checks it
+/// row by row. Processing means "a job runs and nothing records"; Fault means "cannot record"
+/// (camera missing or lost) whatever else happens. A job may run in Idle or Fault but never
+/// while Recording: the scheduler does not start one then, and a press during Processing
+/// cancels the job (it is requeued without using a try) so the patient does not wait.
+///
+///   state       event                      next         action
+///   ----------  -------------------------  -----------  -------------------------------
+///   Idle        ButtonPress, StartRequest  Recording    start session
+///   Idle        StopRequest                Idle         reject "not recording"
+///   Idle        JobStarted                 Processing
+///   Idle        CameraLost                 Fault
+///   Recording   ButtonPress                Idle         stop session (button)
+///   Recording   StopRequest                Idle         stop session (api)
+///   Recording   StartRequest               Recording    reject "already recording"
+///   Recording   MaxDuration                Idle         stop session (max_duration)
+///   Recording   CameraLost                 Fault        stop session (camera_lost, cut short)
+///   Recording   Shutdown                   Idle         stop session (shutdown, cut short)
+///   Processing  ButtonPress, StartRequest  Recording    cancel job, start session
+///   Processing  StopRequest                Processing   reject "not recording"
+///   Processing  JobFinished                Idle
+///   Processing  CameraLost                 Fault        (the job goes on)
+///   Fault       ButtonPress, StartRequest  Fault        reject "camera unavailable: <why>"
+///   Fault       StopRequest                Fault        reject "not recording"
+///   Fault       CameraRestored             Idle, or Processing while a job runs
+///   Fault       JobStarted, JobFinished    Fault        (remembered for CameraRestored)
+///   any         anything else              unchanged    (ignored: e.g. a late MaxDuration)
+///
+/// Threads: the event loop's only (pure; no clock, no I/O).
+class SessionMachine {
+ public:
+  /// cameraAvailable false starts in Fault with faultReason.
+  explicit SessionMachine(bool cameraAvailable, std::string faultReason = "camera missing");
+
+  /// Applies one event; detail is the fault reason for CameraLost.
+  Transition handle(SessionEvent event, const std::string& detail = "");
+
+  BoxState state() const { return state_; }
+  bool jobRunning() const { return jobRunning_; }
+  bool cameraAvailable() const { return cameraAvailable_; }
+  /// Why the box is in Fault ("" otherwise).
+  const std::string& faultReason() const { return faultReason_; }
+
+ private:
+  Transition stay(const std::string& rejection) const;
+  Transition to(BoxState next);
+
+  BoxState state_;
+  bool jobRunning_ = false;
+  bool cameraAvailable_;
+  std::string faultReason_;
+};
+
+}  // namespace armcap::daemon
