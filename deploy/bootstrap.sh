@@ -25,6 +25,7 @@ packages=(
   libeigen3-dev libnlopt-cxx-dev libgpiod-dev libsystemd-dev libsqlite3-dev
   libcpp-httplib-dev nlohmann-json3-dev libtomlplusplus-dev libcli11-dev
   libgtest-dev libgmock-dev libbenchmark-dev
+  librsvg2-bin poppler-utils
   sqlite3 systemd
 )
 
