@@ -11,3 +11,7 @@ armcap_test(daemon_core_test
   SOURCES session_machine_test.cpp
   LIBS daemon_core
   LABELS unit)
+armcap_test(daemon_jobs_test
+  SOURCES job_runner_test.cpp
+  LIBS daemon_jobs
+  LABELS system)
