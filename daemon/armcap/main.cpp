@@ -18,6 +18,7 @@ struct Command {
 
 // One line per subcommand; each is implemented in cmd_<name>.cpp.
 const std::vector<Command> kCommands = {
+    {"eval", armcap::cli::runEval, "compare two joint-angle files (RMS, NRMS, r)"},
 };
 
 void printUsage(std::FILE* out) {
