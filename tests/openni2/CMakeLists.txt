@@ -36,3 +36,14 @@ if(ARMCAP_WITH_OPENNI2)
   armcap_test(openni2_hardware_test SOURCES camera_openni2_hardware_test.cpp LIBS hal_openni2
               LABELS hardware TIMEOUT 60)
 endif()
+
+if(ARMCAP_WITH_FREENECT)
+  armcap_test(freenect_support_test SOURCES freenect_support_test.cpp LIBS hal_freenect LABELS unit)
+  target_include_directories(freenect_support_test PRIVATE ${PROJECT_SOURCE_DIR}/hal/freenect)
+  # Real libfreenect and libusb on this box: the no-device errors (system); a plugged-in
+  # Kinect streams (hardware; skips without one).
+  armcap_test(freenect_camera_test SOURCES freenect_camera_test.cpp LIBS hal_freenect
+              LABELS system TIMEOUT 60)
+  armcap_test(freenect_hardware_test SOURCES freenect_hardware_test.cpp LIBS hal_freenect
+              LABELS hardware TIMEOUT 60)
+endif()
