@@ -1,0 +1,54 @@
+// What the status LEDs show for each appliance state: a pure function of (state, time).
+#pragma once
+
+#include <armcap/hal/gpio.h>
+
+#include <string>
+
+namespace armcap::hal {
+
+/// The appliance state the LEDs render (the daemon's session state machine feeds it).
+enum class ApplianceMode {
+  Starting,    ///< daemon initialising: lamp test
+  Idle,        ///< ready for the start/stop button
+  Recording,   ///< a session is being captured
+  Processing,  ///< a session is being processed (IK, exports)
+  Fault,       ///< cannot record (camera missing, disk full, ...): faultReason says why
+  Off,         ///< daemon stopping
+};
+
+/// "starting", "idle", "recording", "processing", "fault", "off".
+const char* applianceModeName(ApplianceMode mode);
+
+struct ApplianceState {
+  ApplianceMode mode = ApplianceMode::Starting;
+  std::string faultReason;  ///< for Fault: one line for /api/v1/status; the LEDs ignore it
+  double since_s = 0.0;     ///< when mode was entered (any clock, the same as render's)
+};
+
+/// The patterns (documented in the README):
+///
+///   mode        ready    recording  processing          fault
+///   starting    on       on         on                  on          (lamp test)
+///   idle        on       off        off                 off
+///   recording   off      on         off                 off
+///   processing  off      off        blink 1 Hz (50 %)   off
+///   fault       off      off        off                 blink 4 Hz (50 %)
+///   off         off      off        off                 off
+///
+/// A blink starts lit at since_s, so a state change shows at once; 1 Hz = 0.5 s on,
+/// 0.5 s off; 4 Hz = 0.125 s on, 0.125 s off.
+struct LedFrame {
+  LedLevels levels{};
+  /// The next time (same clock as now_s) any level changes, +infinity when steady: the
+  /// daemon arms its timer for it instead of polling.
+  double nextChange_s = 0.0;
+};
+
+inline constexpr double kProcessingBlink_Hz = 1.0;
+inline constexpr double kFaultBlink_Hz = 4.0;
+
+/// Renders state at time now_s (seconds, the clock of state.since_s). Pure; no clock read.
+LedFrame renderLeds(const ApplianceState& state, double now_s);
+
+}  // namespace armcap::hal
