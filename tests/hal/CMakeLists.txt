@@ -11,3 +11,4 @@ armcap_test(test_hal_recorder
   SOURCES test_recorder.cpp
   LIBS hal_recorder hal_replay
   LABELS unit)
+add_subdirectory(gpio)
