@@ -5,6 +5,8 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
+#include <cstdlib>
 #include <ctime>
 #include <functional>
 #include <map>
@@ -174,6 +176,11 @@ CREATE INDEX jobs_by_state ON jobs(state, id);
     // 1 -> 2: GET /api/v1/sessions?since= filters and sorts on the start time.
     R"sql(
 CREATE INDEX sessions_by_start ON sessions(started_unix);
+)sql",
+    // 2 -> 3: the camera's installation rotation per session, so that a nightly job can
+    // put the stored camera-frame markers into the body frame (kinematics.md).
+    R"sql(
+ALTER TABLE sessions ADD COLUMN body_from_camera TEXT NOT NULL DEFAULT '';
 )sql",
 };
 constexpr int kSchemaVersion = sizeof kMigrations / sizeof kMigrations[0];
@@ -444,6 +451,35 @@ void Storage::setSessionState(int64_t id, SessionState state, const std::string&
   impl_->run(stmt, "set session state");
 }
 
+void Storage::setBodyFromCamera(int64_t id, const std::array<double, 9>& rotation) {
+  std::string text;
+  for (double v : rotation) {
+    char number[32];
+    std::snprintf(number, sizeof number, "%.17g", v);
+    text += (text.empty() ? "" : " ") + std::string(number);
+  }
+  sqlite3_stmt* stmt = impl_->prepare("UPDATE sessions SET body_from_camera = ? WHERE id = ?");
+  bindText(stmt, 1, text);
+  sqlite3_bind_int64(stmt, 2, id);
+  impl_->run(stmt, "set body_from_camera");
+}
+
+int64_t Storage::findOrAddSubject(const SubjectRow& s) {
+  sqlite3_stmt* stmt = impl_->prepare(
+      "SELECT id FROM subjects WHERE name = ? AND side = ? AND upper_arm_length_m = ? AND"
+      " forearm_length_m = ? AND height_m = ? AND mass_kg = ? AND sex = ? ORDER BY id LIMIT 1");
+  bindText(stmt, 1, s.name);
+  bindText(stmt, 2, s.side);
+  sqlite3_bind_double(stmt, 3, s.upperArmLength_m);
+  sqlite3_bind_double(stmt, 4, s.forearmLength_m);
+  sqlite3_bind_double(stmt, 5, s.height_m);
+  sqlite3_bind_double(stmt, 6, s.mass_kg);
+  bindText(stmt, 7, s.sex);
+  const int64_t found = impl_->row(stmt, "find subject") ? sqlite3_column_int64(stmt, 0) : 0;
+  sqlite3_reset(stmt);
+  return found != 0 ? found : addSubject(s);
+}
+
 void Storage::setRecordingPath(int64_t id, const std::string& path) {
   sqlite3_stmt* stmt = impl_->prepare("UPDATE sessions SET recording_path = ? WHERE id = ?");
   bindText(stmt, 1, path);
@@ -454,7 +490,7 @@ void Storage::setRecordingPath(int64_t id, const std::string& path) {
 namespace {
 constexpr const char* kSessionColumns =
     "SELECT id, coalesce(subject_id, 0), state, started_at, started_unix, duration_s,"
-    " end_reason, cut_short, camera, recording_path, error,"
+    " end_reason, cut_short, camera, recording_path, error, body_from_camera,"
     " (SELECT count(*) FROM samples WHERE session_id = sessions.id) FROM sessions ";
 
 SessionInfo readSession(sqlite3_stmt* stmt) {
@@ -470,7 +506,20 @@ SessionInfo readSession(sqlite3_stmt* stmt) {
   s.camera = columnText(stmt, 8);
   s.recordingPath = columnText(stmt, 9);
   s.error = columnText(stmt, 10);
-  s.sampleCount = sqlite3_column_int64(stmt, 11);
+  const std::string rotation = columnText(stmt, 11);
+  if (!rotation.empty()) {
+    std::array<double, 9> r{};
+    const char* p = rotation.c_str();
+    bool ok = true;
+    for (double& v : r) {
+      char* end = nullptr;
+      v = std::strtod(p, &end);
+      ok = ok && end != p;
+      p = end;
+    }
+    if (ok) s.bodyFromCamera = r;
+  }
+  s.sampleCount = sqlite3_column_int64(stmt, 12);
   return s;
 }
 }  // namespace

@@ -225,10 +225,13 @@ void readConfig(const toml::table& root, const std::string& file, DaemonConfig& 
 
   TableReader pipeline = table("pipeline");
   pipeline.number("resample_rate_hz", c.pipeline.resampleRate_Hz, 1, 1000);
-  pipeline.number("max_gap_s", c.pipeline.maxGap_s, 0, 10);
+  pipeline.integer("max_gap_samples", c.pipeline.maxGap_samples, 0, 1000);
+  pipeline.boolean("filter", c.pipeline.filter);
   pipeline.number("filter_cutoff_hz", c.pipeline.filterCutoff_Hz, 0.1, 100);
   pipeline.integer("filter_order", c.pipeline.filterOrder, 1, 8);
-  pipeline.integer("ik_window_samples", c.pipeline.ikWindowSamples, 1, 1000);
+  pipeline.number("max_joint_velocity_deg_s", c.pipeline.maxJointVelocity_degps, 1, 10000);
+  pipeline.number("max_joint_torque_nm", c.pipeline.maxJointTorque_Nm, 1, 10000);
+  pipeline.integer("refinement_window_samples", c.pipeline.refinementWindowSamples, 1, 1000);
   pipeline.rejectUnknown();
   if (c.pipeline.filterCutoff_Hz >= c.pipeline.resampleRate_Hz / 2)
     pipeline.fail("filter_cutoff_hz", "must be below half of resample_rate_hz (Nyquist)");
@@ -322,10 +325,13 @@ std::string formatConfig(const DaemonConfig& c) {
     << "\nheight_m = " << num(c.subject.height_m) << "\nmass_kg = " << num(c.subject.mass_kg)
     << "\nsex = " << str(c.subject.sex) << "\n\n";
   o << "[pipeline]\nresample_rate_hz = " << num(c.pipeline.resampleRate_Hz)
-    << "\nmax_gap_s = " << num(c.pipeline.maxGap_s)
+    << "\nmax_gap_samples = " << c.pipeline.maxGap_samples
+    << "\nfilter = " << yes(c.pipeline.filter)
     << "\nfilter_cutoff_hz = " << num(c.pipeline.filterCutoff_Hz)
     << "\nfilter_order = " << c.pipeline.filterOrder
-    << "\nik_window_samples = " << c.pipeline.ikWindowSamples << "\n\n";
+    << "\nmax_joint_velocity_deg_s = " << num(c.pipeline.maxJointVelocity_degps)
+    << "\nmax_joint_torque_nm = " << num(c.pipeline.maxJointTorque_Nm)
+    << "\nrefinement_window_samples = " << c.pipeline.refinementWindowSamples << "\n\n";
   o << "[log]\nlevel = " << str(c.log.level) << "\n";
   return o.str();
 }

@@ -71,6 +71,7 @@ TEST_F(StorageTest, MigratesAnOlderSchemaKeepingItsData) {
   EXPECT_EQ(info->state, SessionState::Done);
   EXPECT_DOUBLE_EQ(info->duration_s, 12.5);
   EXPECT_EQ(storage.sessions(1767225600, 10).size(), 1u);  // uses the version-2 index
+  EXPECT_FALSE(info->bodyFromCamera);                      // the version-3 column
   EXPECT_EQ(storage.integrityCheck(), "ok");
 }
 
@@ -99,6 +100,9 @@ TEST_F(StorageTest, SessionLifeCycleAndListing) {
   const int64_t subjectId = storage.addSubject(subject);
   ASSERT_TRUE(storage.subject(subjectId));
   EXPECT_EQ(storage.subject(subjectId)->name, "P01");
+  EXPECT_EQ(storage.findOrAddSubject(subject), subjectId);
+  subject.mass_kg = 60;
+  EXPECT_NE(storage.findOrAddSubject(subject), subjectId);
   EXPECT_DOUBLE_EQ(storage.subject(subjectId)->upperArmLength_m, 0.3);
 
   const int64_t a = storage.createSession(subjectId, "sim", 1765522862.0);
@@ -106,6 +110,10 @@ TEST_F(StorageTest, SessionLifeCycleAndListing) {
   auto info = storage.session(a);
   ASSERT_TRUE(info);
   EXPECT_EQ(info->state, SessionState::Recording);
+  EXPECT_FALSE(info->bodyFromCamera);
+  storage.setBodyFromCamera(a, {1, 0, 0, 0, -0.5, 0.25, 0, 0, -1});
+  ASSERT_TRUE(storage.session(a)->bodyFromCamera);
+  EXPECT_DOUBLE_EQ((*storage.session(a)->bodyFromCamera)[5], 0.25);
   EXPECT_EQ(info->startedAt, "2025-12-12T07:01:02Z");
   std::vector<SampleRow> rows;
   for (int k = 0; k < 61; ++k) rows.push_back(makeSample(k));

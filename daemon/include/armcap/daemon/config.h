@@ -94,12 +94,16 @@ struct SubjectConfig {
 };
 
 /// [pipeline]: the offline signal chain and IK, shared with `armcap process --config`.
+/// Each key maps onto one field of TrajectorySettings (trajectory_pipeline.h).
 struct PipelineConfig {
-  double resampleRate_Hz = 30;  ///< uniform rate after resampling
-  double maxGap_s = 0.5;        ///< longer gaps are left empty instead of filled
-  double filterCutoff_Hz = 6;   ///< zero-phase Butterworth low-pass cut-off
-  int filterOrder = 2;          ///< Butterworth order (applied forward and backward)
-  int ikWindowSamples = 30;     ///< samples per IK window (platform.md: 30 is within 0.4%)
+  double resampleRate_Hz = 30;         ///< signal.resample.rate_Hz (paper: 30 Hz)
+  int maxGap_samples = 5;              ///< signal.gapFill.maxGap_samples (paper: < 5 samples)
+  bool filter = true;                  ///< signal.filterEnabled
+  double filterCutoff_Hz = 6;          ///< signal.lowPass.cutoff_Hz, zero-phase Butterworth
+  int filterOrder = 2;                 ///< signal.lowPass.order, per pass
+  double maxJointVelocity_degps = 90;  ///< ik.maxJointVelocity_radps, constraint (2c)
+  double maxJointTorque_Nm = 100;      ///< ik.maxJointTorque_Nm, constraint (2b)
+  int refinementWindowSamples = 10;    ///< ik.refinementWindowSamples
 };
 
 /// [log]: journald priorities; messages above the level are dropped.

@@ -82,6 +82,8 @@ struct SessionInfo {
   std::string camera;         ///< backend and device
   std::string recordingPath;  ///< images kept ([session] keep_recording); "" = none
   std::string error;          ///< why processing failed
+  /// p_B = R_BC p_C (row-major) of the camera that recorded it; absent = default mounting.
+  std::optional<std::array<double, 9>> bodyFromCamera;
   int64_t sampleCount = 0;
 };
 
@@ -148,6 +150,8 @@ class Storage {
 
   // Subjects and settings.
   int64_t addSubject(const SubjectRow& subject);
+  /// The id of an identical subject row, or a new one (sessions reference their subject).
+  int64_t findOrAddSubject(const SubjectRow& subject);
   std::optional<SubjectRow> subject(int64_t id);
   void setSetting(const std::string& key, const std::string& value);
   std::optional<std::string> setting(const std::string& key);
@@ -158,6 +162,7 @@ class Storage {
   void finishSession(int64_t id, EndReason reason, bool cutShort);
   void setSessionState(int64_t id, SessionState state, const std::string& error = "");
   void setRecordingPath(int64_t id, const std::string& path);
+  void setBodyFromCamera(int64_t id, const std::array<double, 9>& rotation);
   std::optional<SessionInfo> session(int64_t id);
   /// Newest first; sinceUnix_s filters on the start time.
   std::vector<SessionInfo> sessions(double sinceUnix_s, int limit);
