@@ -97,8 +97,8 @@ Result<std::unique_ptr<Gpio>> createGpio(const GpioConfig& config) {
     return detail::makeGpioSim(config);
   }
   if (config.backend == "gpiod") {
-#ifdef ARMCAP_HAVE_GPIOD
     if (Status s = checkLines(config); !s) return s;
+#ifdef ARMCAP_HAVE_GPIOD
     return detail::makeGpioGpiod(config);
 #else
     return Status{ErrorCode::Unsupported,
