@@ -136,8 +136,12 @@ class TableReader {
 void readConfig(const toml::table& root, const std::string& file, DaemonConfig& c) {
   static const std::set<std::string> kTables = {"camera",  "gpio",    "storage",  "api", "jobs",
                                                 "session", "subject", "pipeline", "log"};
+  // The marker pipeline's own tables: their keys are checked by loadProcessConfig
+  // (process_pipeline.h), which armcapd runs on the same file.
+  static const std::set<std::string> kPipelineTables = {"markers", "tracker", "depth"};
   for (const auto& [key, node] : root) {
     const std::string k(key.str());
+    if (kPipelineTables.count(k)) continue;
     if (!kTables.count(k)) throw ConfigError(file + ": [" + k + "]: unknown table");
     if (!node.is_table()) throw ConfigError(file + ": " + k + ": expected a table [" + k + "]");
   }
@@ -225,13 +229,10 @@ void readConfig(const toml::table& root, const std::string& file, DaemonConfig& 
 
   TableReader pipeline = table("pipeline");
   pipeline.number("resample_rate_hz", c.pipeline.resampleRate_Hz, 1, 1000);
-  pipeline.integer("max_gap_samples", c.pipeline.maxGap_samples, 0, 1000);
-  pipeline.boolean("filter", c.pipeline.filter);
+  pipeline.number("max_gap_s", c.pipeline.maxGap_s, 0, 10);
   pipeline.number("filter_cutoff_hz", c.pipeline.filterCutoff_Hz, 0.1, 100);
   pipeline.integer("filter_order", c.pipeline.filterOrder, 1, 8);
-  pipeline.number("max_joint_velocity_deg_s", c.pipeline.maxJointVelocity_degps, 1, 10000);
-  pipeline.number("max_joint_torque_nm", c.pipeline.maxJointTorque_Nm, 1, 10000);
-  pipeline.integer("refinement_window_samples", c.pipeline.refinementWindowSamples, 1, 1000);
+  pipeline.integer("ik_window_samples", c.pipeline.ikWindowSamples, 1, 1000);
   pipeline.rejectUnknown();
   if (c.pipeline.filterCutoff_Hz >= c.pipeline.resampleRate_Hz / 2)
     pipeline.fail("filter_cutoff_hz", "must be below half of resample_rate_hz (Nyquist)");
@@ -325,13 +326,10 @@ std::string formatConfig(const DaemonConfig& c) {
     << "\nheight_m = " << num(c.subject.height_m) << "\nmass_kg = " << num(c.subject.mass_kg)
     << "\nsex = " << str(c.subject.sex) << "\n\n";
   o << "[pipeline]\nresample_rate_hz = " << num(c.pipeline.resampleRate_Hz)
-    << "\nmax_gap_samples = " << c.pipeline.maxGap_samples
-    << "\nfilter = " << yes(c.pipeline.filter)
+    << "\nmax_gap_s = " << num(c.pipeline.maxGap_s)
     << "\nfilter_cutoff_hz = " << num(c.pipeline.filterCutoff_Hz)
     << "\nfilter_order = " << c.pipeline.filterOrder
-    << "\nmax_joint_velocity_deg_s = " << num(c.pipeline.maxJointVelocity_degps)
-    << "\nmax_joint_torque_nm = " << num(c.pipeline.maxJointTorque_Nm)
-    << "\nrefinement_window_samples = " << c.pipeline.refinementWindowSamples << "\n\n";
+    << "\nik_window_samples = " << c.pipeline.ikWindowSamples << "\n\n";
   o << "[log]\nlevel = " << str(c.log.level) << "\n";
   return o.str();
 }

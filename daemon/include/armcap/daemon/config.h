@@ -93,17 +93,16 @@ struct SubjectConfig {
   std::string sex = "male";  ///< "male" | "female"
 };
 
-/// [pipeline]: the offline signal chain and IK, shared with `armcap process --config`.
-/// Each key maps onto one field of TrajectorySettings (trajectory_pipeline.h).
+/// [pipeline]: the offline signal chain and IK, shared with `armcap process --config`, whose
+/// loader (loadProcessConfig, process_pipeline.h) maps them onto TrajectorySettings; the
+/// daemon reads the same file with it for [pipeline], [subject], [markers], [tracker] and
+/// [depth]. Here they are checked and shown by --check-config.
 struct PipelineConfig {
-  double resampleRate_Hz = 30;         ///< signal.resample.rate_Hz (paper: 30 Hz)
-  int maxGap_samples = 5;              ///< signal.gapFill.maxGap_samples (paper: < 5 samples)
-  bool filter = true;                  ///< signal.filterEnabled
-  double filterCutoff_Hz = 6;          ///< signal.lowPass.cutoff_Hz, zero-phase Butterworth
-  int filterOrder = 2;                 ///< signal.lowPass.order, per pass
-  double maxJointVelocity_degps = 90;  ///< ik.maxJointVelocity_radps, constraint (2c)
-  double maxJointTorque_Nm = 100;      ///< ik.maxJointTorque_Nm, constraint (2b)
-  int refinementWindowSamples = 10;    ///< ik.refinementWindowSamples
+  double resampleRate_Hz = 30;  ///< uniform rate after resampling (paper: 30 Hz)
+  double maxGap_s = 0;          ///< gaps shorter are spline-filled; 0 = the default 5 samples
+  double filterCutoff_Hz = 6;   ///< zero-phase Butterworth low-pass cut-off
+  int filterOrder = 2;          ///< Butterworth order per pass (run forward and backward)
+  int ikWindowSamples = 10;     ///< free samples per windowed SLSQP refinement
 };
 
 /// [log]: journald priorities; messages above the level are dropped.
