@@ -5,7 +5,7 @@ armcap_test(test_signal
   LABELS unit
 )
 armcap_test(test_signal_golden
-  SOURCES test_butterworth.cpp
+  SOURCES test_butterworth.cpp test_chain_golden.cpp
   LIBS algo_signal
   LABELS golden
 )

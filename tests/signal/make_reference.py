@@ -1,9 +1,15 @@
 #!/usr/bin/python3
-"""Writes tests/signal/butter_reference.inc: scipy.signal.butter coefficients and
-scipy.signal.filtfilt outputs that tests/signal/test_butterworth.cpp compares against.
+"""Reference numbers for the signal golden tests, computed with scipy.
+
+    butter_reference.inc: scipy.signal.butter coefficients and scipy.signal.filtfilt
+        outputs (tests/signal/test_butterworth.cpp);
+    chain_reference.inc: the whole chain (resample to 30 Hz, natural-spline gap filling,
+        filtfilt) on real Vicon markers with occlusions (tests/signal/test_chain_golden.cpp),
+        re-implemented here with numpy and scipy.interpolate.CubicSpline.
 
 Regenerate (Debian's numpy/scipy; the python3 first on PATH may not see them):
     /usr/bin/python3 tests/signal/make_reference.py > tests/signal/butter_reference.inc
+    /usr/bin/python3 tests/signal/make_reference.py chain > tests/signal/chain_reference.inc
 """
 import os
 import sys
@@ -61,6 +67,9 @@ def cpp_list(values):
 
 
 def main():
+    if len(sys.argv) > 1 and sys.argv[1] == "chain":
+        write_chain()
+        return
     cases = []
     # Orders 2 and 4, cutoffs 3, 6, 10 Hz at 30 Hz (armcap's resampled rate).
     for order in (2, 4):
@@ -97,6 +106,116 @@ def main():
         out.write("    {\"%s\", %d, %r, %r,\n" % (label, order, cutoff, rate))
         out.write("     %s,\n     %s,\n" % (cpp_list(b), cpp_list(a)))
         out.write("     %s,\n     %s},\n" % (cpp_list(data), cpp_list(y)))
+    out.write("};\n")
+
+
+# --- the whole chain (algo/signal/chain.cpp rules) -----------------------------------
+
+TIME_TOLERANCE_S = 1e-7  # resample.cpp kTimeTolerance_s
+
+
+def vicon_marker(name):
+    """Times (s) and positions (m, NaN rows = missing) of one marker of markers.csv."""
+    with open(CSV) as f:
+        lines = f.read().splitlines()
+    names = lines[2].split(",")
+    column = names.index(name)
+    rate = float(lines[1].split(",")[0])
+    times, values = [], []
+    for line in lines[5:]:
+        fields = line.split(",")
+        if not any(fields):
+            break
+        times.append((float(fields[0]) - 1.0) / rate)
+        xyz = fields[column:column + 3]
+        values.append([np.nan] * 3 if "" in xyz else [float(v) * 0.001 for v in xyz])
+    return np.array(times), np.array(values)
+
+
+def resample(times, values, start, rate, count, max_interval_periods=5.0):
+    """resample.cpp: linear between consecutive valid inputs no further apart than the limit."""
+    out = np.full((count, 3), np.nan)
+    max_interval = max_interval_periods / rate + TIME_TOLERANCE_S
+    n = len(times)
+    i = 0
+    for k in range(count):
+        t = start + k / rate
+        if t < times[0] - TIME_TOLERANCE_S or t > times[-1] + TIME_TOLERANCE_S:
+            continue
+        while i + 1 < n and times[i + 1] <= t + TIME_TOLERANCE_S:
+            i += 1
+        if abs(t - times[i]) <= TIME_TOLERANCE_S:
+            out[k] = values[i]
+            continue
+        if i + 1 >= n or np.isnan(values[i]).any() or np.isnan(values[i + 1]).any():
+            continue
+        interval = times[i + 1] - times[i]
+        if interval > max_interval:
+            continue
+        w = (t - times[i]) / interval
+        out[k] = values[i] + (values[i + 1] - values[i]) * w
+    return out
+
+
+def fill_gaps(times, values, max_gap=5, support=3):
+    """gap_fill.cpp: natural cubic spline through up to `support` valid samples each side."""
+    from scipy.interpolate import CubicSpline
+    valid = ~np.isnan(values).any(axis=1)
+    out = values.copy()
+    filled, samples, occlusions = 0, 0, []
+    i, n = 0, len(values)
+    while i < n:
+        if valid[i]:
+            i += 1
+            continue
+        first = i
+        while i < n and not valid[i]:
+            i += 1
+        last = i - 1
+        if first == 0 or i == n or last - first + 1 >= max_gap:
+            occlusions.append((first, last))
+            continue
+        before = [j for j in range(first - 1, -1, -1) if valid[j]][:support][::-1]
+        after = [j for j in range(last + 1, n) if valid[j]][:support]
+        knots = before + after
+        spline = CubicSpline(times[knots], values[knots], bc_type="natural")
+        out[first:last + 1] = spline(times[first:last + 1])
+        filled += 1
+        samples += last - first + 1
+    return out, filled, samples, occlusions
+
+
+def cpp_vec3_list(rows):
+    return "{" + ", ".join("{%s, %s, %s}" % tuple("kNaN" if np.isnan(v) else repr(float(v))
+                                                    for v in row) for row in rows) + "}"
+
+
+def write_chain():
+    out = sys.stdout
+    out.write("// Reference values from numpy %s / scipy %s: tests/signal/make_reference.py's\n"
+              % (np.__version__, scipy.__version__))
+    out.write("// re-implementation of armcap's chain (resample to 30 Hz, natural cubic spline\n")
+    out.write("// gap filling of gaps < 5 samples, butter(2, 6 Hz) filtfilt per valid run) on\n")
+    out.write("// real Vicon markers of tests/data/pyomeca-upperlimb-vicon/markers.csv. Regenerate:\n")
+    out.write("//   /usr/bin/python3 tests/signal/make_reference.py chain > "
+              "tests/signal/chain_reference.inc\n")
+    out.write("// Do not edit by hand.\n")
+    out.write("const ChainReferenceCase kChainReference[] = {\n")
+    rate = 30.0
+    b, a = signal.butter(2, 6.0, fs=rate)
+    for name in ("Daphnee:STYLu", "Daphnee:LASTC", "Daphnee:MEDH"):
+        times, values = vicon_marker(name)
+        valid = ~np.isnan(values).any(axis=1)
+        start = times[valid][0]
+        count = int(np.floor((times[valid][-1] - start) * rate + 1e-6)) + 1
+        resampled = resample(times, values, start, rate, count)
+        filled, gaps, samples, occlusions = fill_gaps(start + np.arange(count) / rate, resampled)
+        result = np.column_stack([filtfilt_runs(b, a, filled[:, axis]) for axis in range(3)])
+        out.write("    {\"%s\", %r, %d, %d, %d,\n" % (name, float(start), count, gaps, samples))
+        out.write("     {%s},\n" % ", ".join("{%d, %d}" % o for o in occlusions))
+        out.write("     %s,\n" % cpp_list(times))
+        out.write("     %s,\n" % cpp_vec3_list(values))
+        out.write("     %s},\n" % cpp_vec3_list(result))
     out.write("};\n")
 
 
