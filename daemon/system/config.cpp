@@ -229,7 +229,7 @@ void readConfig(const toml::table& root, const std::string& file, DaemonConfig& 
 
   TableReader pipeline = table("pipeline");
   pipeline.number("resample_rate_hz", c.pipeline.resampleRate_Hz, 1, 1000);
-  pipeline.number("max_gap_s", c.pipeline.maxGap_s, 0, 10);
+  pipeline.number("max_gap_s", c.pipeline.maxGap_s, 0.001, 10);
   pipeline.number("filter_cutoff_hz", c.pipeline.filterCutoff_Hz, 0.1, 100);
   pipeline.integer("filter_order", c.pipeline.filterOrder, 1, 8);
   pipeline.integer("ik_window_samples", c.pipeline.ikWindowSamples, 1, 1000);
@@ -326,7 +326,7 @@ std::string formatConfig(const DaemonConfig& c) {
     << "\nheight_m = " << num(c.subject.height_m) << "\nmass_kg = " << num(c.subject.mass_kg)
     << "\nsex = " << str(c.subject.sex) << "\n\n";
   o << "[pipeline]\nresample_rate_hz = " << num(c.pipeline.resampleRate_Hz)
-    << "\nmax_gap_s = " << num(c.pipeline.maxGap_s)
+    << (c.pipeline.maxGap_s > 0 ? "\nmax_gap_s = " + num(c.pipeline.maxGap_s) : "")
     << "\nfilter_cutoff_hz = " << num(c.pipeline.filterCutoff_Hz)
     << "\nfilter_order = " << c.pipeline.filterOrder
     << "\nik_window_samples = " << c.pipeline.ikWindowSamples << "\n\n";

@@ -99,7 +99,7 @@ struct SubjectConfig {
 /// [depth]. Here they are checked and shown by --check-config.
 struct PipelineConfig {
   double resampleRate_Hz = 30;  ///< uniform rate after resampling (paper: 30 Hz)
-  double maxGap_s = 0;          ///< gaps shorter are spline-filled; 0 = the default 5 samples
+  double maxGap_s = 0;          ///< gaps shorter are spline-filled; 0 = key absent: 5 samples
   double filterCutoff_Hz = 6;   ///< zero-phase Butterworth low-pass cut-off
   int filterOrder = 2;          ///< Butterworth order per pass (run forward and backward)
   int ikWindowSamples = 10;     ///< free samples per windowed SLSQP refinement
