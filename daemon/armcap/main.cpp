@@ -18,7 +18,9 @@ struct Command {
 
 // One line per subcommand; each is implemented in cmd_<name>.cpp.
 const std::vector<Command> kCommands = {
+    {"ik", armcap::cli::runIk, "constrained IK on marker trajectories from a TRC file"},
     {"eval", armcap::cli::runEval, "compare two joint-angle files (RMS, NRMS, r)"},
+    {"cameras", armcap::cli::runCameras, "list and check the depth cameras this box sees"},
 };
 
 void printUsage(std::FILE* out) {

@@ -237,14 +237,14 @@ class VirtualDevice : public oni::driver::DeviceBase {
       int fps = 30;
       {
         std::lock_guard<std::mutex> lock(mutex_);
-        bool any = false;
+        // Frames flow once every created stream has started, so that frame 1 has both
+        // colour and depth (a real device's first frames are less tidy).
+        bool all = !streams_.empty();
         for (VirtualStream* s : streams_) {
-          if (s->started()) {
-            any = true;
-            fps = s->fps() < fps ? s->fps() : fps;
-          }
+          all = all && s->started();
+          fps = s->fps() < fps ? s->fps() : fps;
         }
-        if (any && !lost_) {
+        if (all && !lost_) {
           ++n;
           const bool registered = registration_ == ONI_IMAGE_REGISTRATION_DEPTH_TO_COLOR;
           for (VirtualStream* s : streams_)
