@@ -11,7 +11,8 @@ namespace armcap::algo {
 namespace {
 
 constexpr double kNaNValue = std::numeric_limits<double>::quiet_NaN();
-constexpr double kTimeTolerance_s = 1e-9;
+// Times closer than this are the same instant (1 µs: above the ulp of Unix-time stamps).
+constexpr double kTimeTolerance_s = 1e-6;
 
 void checkSeries(const AngleSeriesDeg& s, const char* which) {
   if (s.time_s.size() != s.angles_deg.size()) {

@@ -8,9 +8,10 @@
 namespace armcap::algo {
 namespace {
 
-// Grid times are start + i / rate: allow this much rounding when a grid time lands on an
-// input time, so that an output exactly at the last valid sample is not lost.
-constexpr double kTimeTolerance_s = 1e-7;
+// Times closer than this are the same instant. Grid times are start + i / rate, and with
+// Unix-time stamps (1.7e9 s) one ulp is 0.24 µs: 1 µs absorbs both roundings and is far
+// below any frame interval, so an output on the last valid sample is never lost.
+constexpr double kTimeTolerance_s = 1e-6;
 
 void checkTimes(const std::vector<double>& times_s, std::size_t valueCount) {
   if (times_s.size() != valueCount) {
@@ -55,12 +56,17 @@ std::vector<T> resampleImpl(const std::vector<double>& times_s, const std::vecto
   std::vector<T> out(grid.count, missingValue);
   const std::size_t n = times_s.size();
   if (n == 0) return out;
-  std::size_t i = 0;  // times_s[i] <= t < times_s[i + 1] (two-pointer walk, grid increases)
+  // Work in offsets from the grid start: with Unix-time stamps (1.7e9 s) one ulp is 0.24 µs,
+  // too coarse for the tolerance; differences of nearby stamps are exact.
+  auto offset = [&](std::size_t i) { return times_s[i] - grid.start_s; };
+  const double firstOffset_s = offset(0);
+  const double lastOffset_s = offset(n - 1);
+  std::size_t i = 0;  // offset(i) <= t < offset(i + 1) (two-pointer walk, grid increases)
   for (std::size_t k = 0; k < grid.count; ++k) {
-    const double t = grid.time_s(k);
-    if (t < times_s.front() - kTimeTolerance_s || t > times_s.back() + kTimeTolerance_s) continue;
-    while (i + 1 < n && times_s[i + 1] <= t + kTimeTolerance_s) ++i;
-    if (std::fabs(t - times_s[i]) <= kTimeTolerance_s) {
+    const double t = static_cast<double>(k) / grid.rate_Hz;
+    if (t < firstOffset_s - kTimeTolerance_s || t > lastOffset_s + kTimeTolerance_s) continue;
+    while (i + 1 < n && offset(i + 1) <= t + kTimeTolerance_s) ++i;
+    if (std::fabs(t - offset(i)) <= kTimeTolerance_s) {
       out[k] = values[i];  // on an input sample (missing stays missing)
       continue;
     }
@@ -68,9 +74,9 @@ std::vector<T> resampleImpl(const std::vector<double>& times_s, const std::vecto
     // Bridge only two consecutive valid inputs close enough in time: a missing input in
     // between is the gap filler's business, a long interval is a gap (never invented).
     if (missing(values[i]) || missing(values[i + 1])) continue;
-    const double interval_s = times_s[i + 1] - times_s[i];
+    const double interval_s = offset(i + 1) - offset(i);
     if (interval_s > maxInterval_s) continue;
-    out[k] = lerp(values[i], values[i + 1], (t - times_s[i]) / interval_s);
+    out[k] = lerp(values[i], values[i + 1], (t - offset(i)) / interval_s);
   }
   return out;
 }
@@ -106,7 +112,7 @@ UniformGrid gridForValidSamples(const std::vector<double>& times_s, const std::v
   if (!(span_s >= 0.0) || !std::isfinite(span_s)) {
     throw std::invalid_argument("gridForValidSamples: times must be finite and increasing");
   }
-  grid.count = static_cast<std::size_t>(std::floor(span_s * rate_Hz + 1e-6)) + 1;
+  grid.count = static_cast<std::size_t>(std::floor((span_s + kTimeTolerance_s) * rate_Hz)) + 1;
   return grid;
 }
 

@@ -111,7 +111,7 @@ def main():
 
 # --- the whole chain (algo/signal/chain.cpp rules) -----------------------------------
 
-TIME_TOLERANCE_S = 1e-7  # resample.cpp kTimeTolerance_s
+TIME_TOLERANCE_S = 1e-6  # resample.cpp kTimeTolerance_s
 
 
 def vicon_marker(name):
@@ -207,7 +207,7 @@ def write_chain():
         times, values = vicon_marker(name)
         valid = ~np.isnan(values).any(axis=1)
         start = times[valid][0]
-        count = int(np.floor((times[valid][-1] - start) * rate + 1e-6)) + 1
+        count = int(np.floor((times[valid][-1] - start + TIME_TOLERANCE_S) * rate)) + 1
         resampled = resample(times, values, start, rate, count)
         filled, gaps, samples, occlusions = fill_gaps(start + np.arange(count) / rate, resampled)
         result = np.column_stack([filtfilt_runs(b, a, filled[:, axis]) for axis in range(3)])

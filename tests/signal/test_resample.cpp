@@ -43,6 +43,23 @@ TEST(Resample, LinearSignalIsReproducedOnTheGrid) {
   }
 }
 
+TEST(Resample, UnixTimeStampsKeepTheLastSample) {
+  // recording.md allows any time origin, e.g. Unix time: one ulp of 1.7e9 s is 0.24 µs,
+  // coarser than the time tolerance. Regression: the last output must still be on the last
+  // input sample, and the line reproduced.
+  std::vector<double> times;
+  for (int i = 0; i <= 90; ++i) times.push_back(1.7e9 + 0.123 + i * 0.04);  // 25 Hz, 3.6 s
+  std::vector<double> values;
+  for (double t : times) values.push_back(5.0 * (t - 1.7e9));
+  const UniformGrid grid = gridForValidSamples(times, std::vector<bool>(times.size(), true), 30.0);
+  ASSERT_EQ(grid.count, 109u);  // 3.6 s at 30 Hz
+  const std::vector<double> out = resample(times, values, grid);
+  EXPECT_NEAR(out.back(), values.back(), 1e-5);
+  for (std::size_t k = 0; k < out.size(); ++k) {
+    ASSERT_NEAR(out[k], 5.0 * (0.123 + k / 30.0), 1e-5) << "k=" << k;
+  }
+}
+
 TEST(Resample, InterpolatesBetweenNeighboursByHand) {
   // Inputs at 0, 0.05, 0.1 s; outputs at 0, 1/30, 2/30, 3/30 s.
   const std::vector<double> times{0.0, 0.05, 0.1};
