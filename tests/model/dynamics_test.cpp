@@ -4,6 +4,7 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <stdexcept>
 
@@ -322,6 +323,33 @@ TEST(TorqueDerivatives, MatchWiderFiniteDifferencesAndTheMassMatrix) {
       EXPECT_EQ(d.dTorque_dqdd[4 * torque + joint], m[4 * torque + joint]);
     }
   }
+}
+
+TEST(InverseDynamics, PaperReachStaysFarBelowTheTorqueLimit) {
+  // The paper: constraint (2b) at 100 N·m "was never active". A 1.5 s minimum-jerk reach from
+  // rest to overhead (θ1 0 -> 150°, θ2 0 -> 20°, θ4 0 -> 30°) by the heaviest subject of the
+  // paper's range (89 + 31 kg, 1.9 m) peaks at the shoulder well below it but far above 0.
+  const ArmInertia inertia = armInertiaFromAnthropometry({1.9, 120.0, Sex::Male}, {0.33, 0.38});
+  const JointAngles target{deg2rad(150), deg2rad(20), 0.0, deg2rad(30)};
+  constexpr double kDuration_s = 1.5;
+  double peak_Nm[4] = {0, 0, 0, 0};
+  for (int k = 0; k <= 300; ++k) {
+    const double u = k / 300.0;  // minimum jerk: s(u) = 10u³ − 15u⁴ + 6u⁵
+    const double s0 = 10 * std::pow(u, 3) - 15 * std::pow(u, 4) + 6 * std::pow(u, 5);
+    const double s1 = (30 * u * u - 60 * std::pow(u, 3) + 30 * std::pow(u, 4)) / kDuration_s;
+    const double s2 = (60 * u - 180 * u * u + 120 * std::pow(u, 3)) / (kDuration_s * kDuration_s);
+    JointAngles q{}, qd{}, qdd{};
+    for (int j = 0; j < 4; ++j) {
+      q[j] = target[j] * s0;
+      qd[j] = target[j] * s1;
+      qdd[j] = target[j] * s2;
+    }
+    const JointAngles tau = inverseDynamics(inertia, q, qd, qdd, Side::Right);
+    for (int j = 0; j < 4; ++j) peak_Nm[j] = std::max(peak_Nm[j], std::abs(tau[j]));
+  }
+  EXPECT_GT(peak_Nm[0], 15.0);
+  EXPECT_LT(peak_Nm[0], 40.0);
+  for (int j = 0; j < 4; ++j) EXPECT_LT(peak_Nm[j], 100.0) << "joint " << j;
 }
 
 // ---- de Leva scaling ----
