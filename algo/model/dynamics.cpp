@@ -205,7 +205,10 @@ std::array<double, 16> massMatrix(const ArmInertia& inertia, const JointAngles& 
 
 JointAngles inverseDynamics(const ArmInertia& inertia, const JointAngles& q, const JointAngles& qd,
                             const JointAngles& qdd, Side side, TorqueDerivatives& derivatives) {
-  constexpr double kStep = 1e-6;  // rad and rad/s; central differences, error ~1e-8 N·m/rad
+  constexpr double kStep = 1e-6;  // rad; central differences, error ~1e-8 N·m/rad
+  // Γ is quadratic in qd, so a central difference is exact for any step: take 1 rad/s,
+  // which leaves only the roundoff of two torques.
+  constexpr double kRateStep = 1.0;
   for (int joint = 0; joint < 4; ++joint) {
     JointAngles plus = q, minus = q;
     plus[joint] += kStep;
@@ -213,14 +216,14 @@ JointAngles inverseDynamics(const ArmInertia& inertia, const JointAngles& q, con
     const JointAngles up = newtonEuler(inertia, plus, qd, qdd, inertia.gravity_mps2);
     const JointAngles down = newtonEuler(inertia, minus, qd, qdd, inertia.gravity_mps2);
     JointAngles plusRate = qd, minusRate = qd;
-    plusRate[joint] += kStep;
-    minusRate[joint] -= kStep;
+    plusRate[joint] += kRateStep;
+    minusRate[joint] -= kRateStep;
     const JointAngles upRate = newtonEuler(inertia, q, plusRate, qdd, inertia.gravity_mps2);
     const JointAngles downRate = newtonEuler(inertia, q, minusRate, qdd, inertia.gravity_mps2);
     for (int torque = 0; torque < 4; ++torque) {
       derivatives.dTorque_dq[4 * torque + joint] = (up[torque] - down[torque]) / (2.0 * kStep);
       derivatives.dTorque_dqd[4 * torque + joint] =
-          (upRate[torque] - downRate[torque]) / (2.0 * kStep);
+          (upRate[torque] - downRate[torque]) / (2.0 * kRateStep);
     }
   }
   derivatives.dTorque_dqdd = massMatrix(inertia, q, side);

@@ -318,7 +318,8 @@ TEST(TorqueDerivatives, MatchWiderFiniteDifferencesAndTheMassMatrix) {
     const JointAngles tam = inverseDynamics(inertia, s.q, s.qd, am, Side::Right);
     for (int torque = 0; torque < 4; ++torque) {
       EXPECT_NEAR(d.dTorque_dq[4 * torque + joint], (tqp[torque] - tqm[torque]) / (2 * h), 1e-6);
-      EXPECT_NEAR(d.dTorque_dqd[4 * torque + joint], (tvp[torque] - tvm[torque]) / (2 * h), 1e-6);
+      // Quadratic in qd: both differences are exact up to roundoff.
+      EXPECT_NEAR(d.dTorque_dqd[4 * torque + joint], (tvp[torque] - tvm[torque]) / (2 * h), 1e-9);
       EXPECT_NEAR(d.dTorque_dqdd[4 * torque + joint], (tap[torque] - tam[torque]) / 2.0, 1e-12);
       EXPECT_EQ(d.dTorque_dqdd[4 * torque + joint], m[4 * torque + joint]);
     }

@@ -66,13 +66,14 @@ std::array<double, 16> massMatrix(const ArmInertia& inertia, const JointAngles& 
 /// Each is 4x4 row-major: d[4 * torque + joint].
 struct TorqueDerivatives {
   std::array<double, 16> dTorque_dq{};    ///< N·m/rad, central finite differences
-  std::array<double, 16> dTorque_dqd{};   ///< N·m/(rad/s), central finite differences
+  std::array<double, 16> dTorque_dqd{};   ///< N·m/(rad/s), exact up to roundoff
   std::array<double, 16> dTorque_dqdd{};  ///< N·m/(rad/s²), exact: the mass matrix M(q)
 };
 
-/// inverseDynamics() and its derivatives. dΓ/dq and dΓ/dqd are central finite differences
-/// (step 1e-6 rad resp. rad/s; 20 Newton–Euler passes, about 4 µs (bench_model)), accurate to about
-/// 1e-7 N·m/rad; dΓ/dqdd is exact since Γ is linear in qdd.
+/// inverseDynamics() and its derivatives, for the IK's gradient of (2b). dΓ/dq: central
+/// finite differences (step 1e-6 rad, accurate to ~1e-8 N·m/rad); dΓ/dqd: central
+/// differences too, but exact (Γ is quadratic in qd); dΓ/dqdd: exact, the mass matrix (Γ is
+/// linear in qdd). 20 Newton–Euler passes, about 4 µs (bench_model). No heap allocation.
 JointAngles inverseDynamics(const ArmInertia& inertia, const JointAngles& q, const JointAngles& qd,
                             const JointAngles& qdd, Side side, TorqueDerivatives& derivatives);
 
