@@ -74,7 +74,9 @@ class Gpio {
   virtual void close() = 0;  ///< idempotent; LEDs are switched off first
   /// File descriptor to poll for button input, -1 when the backend has no button ("none").
   virtual int eventFd() const = 0;
-  /// Appends the presses (and ignored input) since the last call; never blocks.
+  /// Appends the presses (and ignored input) since the last call; never blocks. An error
+  /// (DeviceLost when the chip vanished, IoError) leaves eventFd() readable: the caller
+  /// removes it from its poll set and close()s, or its loop would spin.
   virtual Status readEvents(GpioEvents& events) = 0;
   /// Drives the four LEDs at once; only lines whose level changes are written.
   virtual Status setLeds(const LedLevels& levels) = 0;
