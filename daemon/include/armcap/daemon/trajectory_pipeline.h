@@ -1,0 +1,116 @@
+// The shared "marker trajectories -> joint angles" stage (paper II.B end and II.C):
+// resample -> gap fill -> zero-phase low-pass -> segment lengths -> constrained IK, and the
+// writers of its outputs (markers.trc, angles.csv, angles.mot, report.json; spec/cli.md).
+//
+// Used by `armcap ik` (markers from a TRC file), `armcap process` (markers from the vision
+// tracker) and the daemon's nightly job (samples from SQLite). Thread: any; no shared state.
+#pragma once
+
+#include <armcap/algo/anthropometry.h>
+#include <armcap/algo/ik.h>
+#include <armcap/algo/segment_lengths.h>
+#include <armcap/algo/signal.h>
+
+#include <functional>
+#include <optional>
+#include <string>
+#include <vector>
+
+namespace armcap::daemon {
+
+/// Who and which arm (subject.json of recording.md; command-line flags override it).
+struct SubjectInfo {
+  algo::Side side = algo::Side::Right;
+  double upperArm_m = algo::kNaN;  ///< l1 given, or NaN: estimated from the markers
+  double forearm_m = algo::kNaN;   ///< l2 given, or NaN: estimated from the markers
+  algo::BodyParameters body;       ///< height, mass, sex for the torque limit (2b)
+  bool bodyGiven = false;          ///< false: body holds the documented defaults
+};
+
+/// Per-marker outcome of detection and tracking (filled by `armcap process`; absent for
+/// marker files). Fractions of input frames, each in [0, 1].
+struct MarkerTrackingSummary {
+  std::string marker;  ///< "shoulder", "elbow", "hand"
+  double detectedFraction = 0.0;
+  double trackedFraction = 0.0;
+  double lostFraction = 0.0;
+};
+struct TrackingSummary {
+  std::size_t frames = 0;
+  std::vector<MarkerTrackingSummary> markers;
+};
+
+/// Input of the stage: raw (non-uniform) timestamps and the three markers in the body frame
+/// B (kinematics.md), metres, NaN = missing.
+struct TrajectoryInput {
+  std::vector<double> time_s;
+  std::vector<algo::Vec3> shoulder_m, elbow_m, hand_m;
+  SubjectInfo subject;
+  std::string source;                       ///< what the markers came from (for the report)
+  std::optional<TrackingSummary> tracking;  ///< written to report.json when present
+};
+
+/// Settings of the stage; each part documents its own defaults (signal.h, ik.h,
+/// segment_lengths.h). The IK's lengths, side and body are taken from the subject.
+struct TrajectorySettings {
+  algo::SignalChainParams signal;  ///< 30 Hz, gaps < 5 samples, 2nd order 6 Hz zero-phase
+  algo::IkSettings ik;
+  algo::SegmentLengthParameters lengths;
+};
+
+/// Wall-clock duration of one step, measured by the stage around the algo calls.
+struct StageTiming {
+  std::string stage;
+  double duration_s = 0.0;
+};
+
+/// Everything the outputs and report.json need.
+struct TrajectoryResult {
+  TrajectorySettings settings;  ///< as used (IK lengths, side, body filled in)
+  SubjectInfo subject;
+  std::string source;
+  std::optional<TrackingSummary> tracking;
+  std::size_t inputFrames = 0;
+  double inputDuration_s = 0.0;
+  double measuredRate_Hz = 0.0;                  ///< (frames − 1) / duration of the input
+  std::array<double, 3> inputPresentFraction{};  ///< shoulder, elbow, hand in the input
+
+  algo::UniformGrid grid;  ///< the resampled time base (the recording's own)
+  std::vector<algo::Vec3> shoulder_m, elbow_m, hand_m;  ///< conditioned markers, B
+  std::array<algo::GapFillReport, 3> gapFill;           ///< shoulder, elbow, hand
+  std::array<algo::FilterReport, 3> filter;
+  algo::SegmentLengths lengths;
+  algo::IkResult ik;
+  std::vector<StageTiming> timings;  ///< per stage; callers may append their own
+};
+
+/// Progress: stage name and fraction of the whole stage done, in [0, 1].
+using TrajectoryProgress = std::function<void(const std::string& stage, double fraction)>;
+
+/// Runs the stage. Throws std::invalid_argument for inconsistent input (sizes, time not
+/// strictly increasing, no sample with a marker) with a message fit for one stderr line.
+TrajectoryResult runTrajectoryStage(const TrajectoryInput& input,
+                                    const TrajectorySettings& settings = {},
+                                    const TrajectoryProgress& progress = {});
+
+/// Which files writeTrajectoryOutputs writes into the output directory.
+struct TrajectoryOutputs {
+  bool markersTrc = true;  ///< markers.trc (conditioned markers, mm)
+  bool anglesCsv = true;   ///< angles.csv
+  bool anglesMot = true;   ///< angles.mot
+  bool reportJson = true;  ///< report.json
+};
+
+/// Writes the selected files into `directory` (created if needed). Throws
+/// std::runtime_error naming the file when one cannot be written.
+void writeTrajectoryOutputs(const TrajectoryResult& result, const std::string& directory,
+                            const TrajectoryOutputs& outputs = {});
+
+/// report.json of spec/cli.md as text (pretty-printed JSON), and the file writer.
+std::string trajectoryReportJson(const TrajectoryResult& result);
+void writeTrajectoryReport(const TrajectoryResult& result, const std::string& path);
+
+/// The angles of the result in degrees (NaN where not estimated), on the grid times.
+std::vector<std::array<double, 4>> anglesDeg(const TrajectoryResult& result);
+
+}  // namespace armcap::daemon

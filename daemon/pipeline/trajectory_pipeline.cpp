@@ -1,0 +1,152 @@
+// The trajectory stage: resample, gap fill, low-pass, segment lengths, IK (see the header).
+#include <armcap/daemon/formats.h>
+#include <armcap/daemon/trajectory_pipeline.h>
+
+#include <chrono>
+#include <cmath>
+#include <filesystem>
+#include <stdexcept>
+#include <string>
+
+namespace armcap::daemon {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+double secondsSince(Clock::time_point start) {
+  return std::chrono::duration<double>(Clock::now() - start).count();
+}
+
+// The stage's share of the whole, for progress: the IK dominates.
+constexpr double kConditioningShare = 0.05;
+
+void validate(const TrajectoryInput& in) {
+  const std::size_t n = in.time_s.size();
+  if (in.shoulder_m.size() != n || in.elbow_m.size() != n || in.hand_m.size() != n)
+    throw std::invalid_argument(
+        "trajectory input: the time and the three markers differ in length (" + std::to_string(n) +
+        ", " + std::to_string(in.shoulder_m.size()) + ", " + std::to_string(in.elbow_m.size()) +
+        ", " + std::to_string(in.hand_m.size()) + ")");
+  if (n < 2) throw std::invalid_argument("trajectory input: fewer than 2 samples");
+  for (std::size_t i = 0; i < n; ++i) {
+    if (!std::isfinite(in.time_s[i]))
+      throw std::invalid_argument("trajectory input: time of sample " + std::to_string(i) +
+                                  " is not finite");
+    if (i > 0 && in.time_s[i] <= in.time_s[i - 1])
+      throw std::invalid_argument("trajectory input: time does not increase at sample " +
+                                  std::to_string(i) + " (" + std::to_string(in.time_s[i]) +
+                                  " s after " + std::to_string(in.time_s[i - 1]) + " s)");
+  }
+}
+
+}  // namespace
+
+TrajectoryResult runTrajectoryStage(const TrajectoryInput& in, const TrajectorySettings& settings,
+                                    const TrajectoryProgress& progress) {
+  validate(in);
+  const Clock::time_point stageStart = Clock::now();
+  TrajectoryResult r;
+  r.settings = settings;
+  r.subject = in.subject;
+  r.source = in.source;
+  r.tracking = in.tracking;
+  const std::size_t n = in.time_s.size();
+  r.inputFrames = n;
+  r.inputDuration_s = in.time_s.back() - in.time_s.front();
+  r.measuredRate_Hz = (n - 1) / r.inputDuration_s;
+  const std::vector<algo::Vec3>* raw[3] = {&in.shoulder_m, &in.elbow_m, &in.hand_m};
+  std::vector<bool> valid(n, false);
+  for (int m = 0; m < 3; ++m) {
+    std::size_t present = 0;
+    for (std::size_t i = 0; i < n; ++i)
+      if (!algo::isMissing((*raw[m])[i])) {
+        ++present;
+        valid[i] = true;
+      }
+    r.inputPresentFraction[m] = static_cast<double>(present) / n;
+  }
+  if (r.inputPresentFraction[0] == 0 ||
+      (r.inputPresentFraction[1] == 0 && r.inputPresentFraction[2] == 0))
+    throw std::invalid_argument(
+        "trajectory input: the shoulder marker, or both the elbow and the hand markers, are "
+        "missing in every sample");
+  if (progress) progress("resample", 0.0);
+
+  // Paper II.B: resampled to a constant rate by linear interpolation ...
+  Clock::time_point t0 = Clock::now();
+  r.grid = algo::gridForValidSamples(in.time_s, valid, settings.signal.resample.rate_Hz);
+  std::vector<algo::Vec3>* out[3] = {&r.shoulder_m, &r.elbow_m, &r.hand_m};
+  for (int m = 0; m < 3; ++m)
+    *out[m] = algo::resample(in.time_s, *raw[m], r.grid, settings.signal.resample);
+  r.timings.push_back({"resample", secondsSince(t0)});
+  // ... cubic splines over gaps shorter than 5 samples ...
+  t0 = Clock::now();
+  const std::vector<double> gridTimes = r.grid.times_s();
+  for (int m = 0; m < 3; ++m)
+    r.gapFill[m] = algo::fillGaps(gridTimes, *out[m], settings.signal.gapFill);
+  r.timings.push_back({"gap_fill", secondsSince(t0)});
+  // ... and a zero-phase Butterworth low-pass.
+  t0 = Clock::now();
+  if (settings.signal.filterEnabled)
+    for (int m = 0; m < 3; ++m)
+      r.filter[m] = algo::lowPassZeroPhase(*out[m], r.grid.rate_Hz, settings.signal.lowPass);
+  r.timings.push_back({"filter", secondsSince(t0)});
+
+  t0 = Clock::now();
+  r.lengths = algo::resolveSegmentLengths(r.shoulder_m, r.elbow_m, r.hand_m, in.subject.upperArm_m,
+                                          in.subject.forearm_m, settings.lengths);
+  r.timings.push_back({"segment_lengths", secondsSince(t0)});
+  r.settings.ik.lengths = r.lengths.lengths;
+  r.settings.ik.side = in.subject.side;
+  r.settings.ik.body = in.subject.body;
+  if (progress) progress("ik", kConditioningShare);
+
+  t0 = Clock::now();
+  algo::IkInput ikInput{gridTimes, r.shoulder_m, r.elbow_m, r.hand_m};
+  algo::IkProgress ikProgress;
+  if (progress)
+    ikProgress = [&](double f) {
+      progress("ik", kConditioningShare + (1 - kConditioningShare) * f);
+    };
+  r.ik = algo::solveIk(ikInput, r.settings.ik, ikProgress);
+  r.timings.push_back({"ik", secondsSince(t0)});
+  r.timings.push_back({"total", secondsSince(stageStart)});
+  if (progress) progress("done", 1.0);
+  return r;
+}
+
+std::vector<std::array<double, 4>> anglesDeg(const TrajectoryResult& r) {
+  std::vector<std::array<double, 4>> out;
+  out.reserve(r.ik.samples.size());
+  for (const algo::IkSample& s : r.ik.samples)
+    out.push_back({algo::rad2deg(s.theta_rad[0]), algo::rad2deg(s.theta_rad[1]),
+                   algo::rad2deg(s.theta_rad[2]), algo::rad2deg(s.theta_rad[3])});
+  return out;
+}
+
+void writeTrajectoryOutputs(const TrajectoryResult& r, const std::string& directory,
+                            const TrajectoryOutputs& outputs) {
+  namespace fs = std::filesystem;
+  std::error_code ec;
+  fs::create_directories(directory, ec);
+  if (ec || !fs::is_directory(directory))
+    throw std::runtime_error(directory + ": cannot create the output directory (" + ec.message() +
+                             ")");
+  const fs::path dir(directory);
+  AngleTable angles;
+  angles.time_s = r.grid.times_s();
+  angles.angles_deg = anglesDeg(r);
+  if (outputs.markersTrc) {
+    MarkerTable markers;
+    markers.dataRate_Hz = r.grid.rate_Hz;
+    markers.names = {"shoulder", "elbow", "hand"};
+    markers.time_s = angles.time_s;
+    markers.positions_m = {r.shoulder_m, r.elbow_m, r.hand_m};
+    writeTrc((dir / "markers.trc").string(), markers);
+  }
+  if (outputs.anglesCsv) writeAnglesCsv((dir / "angles.csv").string(), angles);
+  if (outputs.anglesMot) writeAnglesMot((dir / "angles.mot").string(), angles, r.subject.side);
+  if (outputs.reportJson) writeTrajectoryReport(r, (dir / "report.json").string());
+}
+
+}  // namespace armcap::daemon
