@@ -148,7 +148,7 @@ MotTable readMot(std::istream& in, const std::string& sourceName) {
       if (lower(value) != "yes" && lower(value) != "no") reader.fail("inDegrees must be yes or no");
       mot.inDegrees = lower(value) == "yes";
     } else if (key == "nrows") {
-      mot.headerRowCount = static_cast<std::size_t>(detail::parseNumber(value, reader, "nRows"));
+      mot.headerRowCount = detail::parseCount(value, reader, "nRows");
     }
   }
   if (!endHeader) reader.fail("missing 'endheader': not an OpenSim motion file");

@@ -110,6 +110,15 @@ double parseNumber(std::string_view field, const LineReader& reader, const std::
   return value;
 }
 
+std::size_t parseCount(std::string_view field, const LineReader& reader, const std::string& what) {
+  constexpr double kLargestCount = 1e9;  // far beyond any real file; keeps the cast defined
+  const double value = parseNumber(field, reader, what);
+  if (value < 0.0 || value > kLargestCount || value != std::floor(value)) {
+    reader.fail(what + ": '" + std::string(trim(field)) + "' is not a count (0, 1, 2, ...)");
+  }
+  return static_cast<std::size_t>(value);
+}
+
 void appendFixed(std::string& out, double value, int decimals) {
   if (std::isnan(value)) return;
   char buffer[64];

@@ -51,6 +51,9 @@ double parseOptionalNumber(std::string_view field, const LineReader& reader,
 /// As parseOptionalNumber, but an empty field fails too.
 double parseNumber(std::string_view field, const LineReader& reader, const std::string& what);
 
+/// A count (frames, markers, rows): an integer 0..1e9, else fails naming `what`.
+std::size_t parseCount(std::string_view field, const LineReader& reader, const std::string& what);
+
 /// Appends value with `decimals` fixed decimals; NaN appends nothing (an empty field).
 void appendFixed(std::string& out, double value, int decimals);
 

@@ -111,12 +111,8 @@ MarkerTable readTrc(std::istream& in, const std::string& sourceName) {
   }
   MarkerTable table;
   table.dataRate_Hz = detail::parseNumber(header["DataRate"], reader, "DataRate");
-  const double claimedFrames = detail::parseNumber(header["NumFrames"], reader, "NumFrames");
-  const double markerCount = detail::parseNumber(header["NumMarkers"], reader, "NumMarkers");
-  if (claimedFrames < 0 || markerCount < 0 || markerCount != std::floor(markerCount)) {
-    reader.fail("NumFrames and NumMarkers must be non-negative integers");
-  }
-  table.headerFrameCount = static_cast<std::size_t>(claimedFrames);
+  table.headerFrameCount = detail::parseCount(header["NumFrames"], reader, "NumFrames");
+  const std::size_t markerCount = detail::parseCount(header["NumMarkers"], reader, "NumMarkers");
   const double metres = metresPer(header["Units"], reader);
 
   // Line 4: Frame#, Time, names; line 5: X1 Y1 Z1 ...
@@ -127,9 +123,9 @@ MarkerTable readTrc(std::istream& in, const std::string& sourceName) {
     reader.fail("marker names line must start with 'Frame#' and 'Time'");
   }
   table.names = markerNames(nameFields);
-  if (table.names.size() != static_cast<std::size_t>(markerCount)) {
-    reader.fail("header says " + std::to_string(static_cast<std::size_t>(markerCount)) +
-                " markers but the names line has " + std::to_string(table.names.size()));
+  if (table.names.size() != markerCount) {
+    reader.fail("header says " + std::to_string(markerCount) + " markers but the names line has " +
+                std::to_string(table.names.size()));
   }
   if (!reader.next(axesLine)) reader.fail("truncated TRC header: no X1/Y1/Z1 line");
   table.positions_m.resize(table.names.size());
