@@ -8,3 +8,6 @@ armcap_bench(bench_ik SOURCES bench_ik.cpp LIBS algo_ik algo_signal)
 
 # signal: resample + gap fill + filtfilt on 10 s .. 1 h sessions; TRC/CSV read and write
 armcap_bench(bench_signal SOURCES bench_signal.cpp LIBS algo_signal daemon_formats)
+
+# sim: the simulated Kinect, render only (ideal / all effects) and render + PNG write
+armcap_bench(bench_sim SOURCES bench_sim.cpp LIBS daemon_pipeline hal_replay opencv_imgcodecs)

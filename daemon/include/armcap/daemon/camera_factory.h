@@ -1,0 +1,66 @@
+// The one function that picks a camera backend by its configured name ("sim", "replay", ...).
+#pragma once
+
+#include <armcap/daemon/sim_protocol_scene.h>
+#include <armcap/hal/camera.h>
+#include <armcap/hal/sim_scene.h>
+
+#include <memory>
+#include <string>
+#include <vector>
+
+namespace armcap::daemon {
+
+/// The simulated Kinect doing the paper's protocol (hal::CameraSim + ProtocolScene).
+struct SimCameraSettings {
+  int subject = 1;    ///< >= 1: reproducible anthropometry
+  int trial = 1;      ///< >= 1: varies timing and targets
+  uint64_t seed = 1;  ///< varies noise, timing and targets
+  algo::Side side = algo::Side::Right;
+  double duration_s = 0;    ///< 0: one protocol pass, or endless when loop
+  bool loop = true;         ///< a daemon session may outlast one protocol: repeat it
+  hal::SimEffects effects;  ///< every Kinect flaw on by default
+  std::vector<SimOcclusion> occlusions;
+  SimMounting mounting;
+  std::string controlFifo;  ///< fault injection (hal/camera_sim.h): unplug, replug, stall S
+};
+
+/// A recording on disk (spec/recording.md), played back.
+struct ReplayCameraSettings {
+  std::string path;  ///< the recording directory
+};
+
+/// A PrimeSense-class device or an .oni file through OpenNI2.
+struct OpenNI2CameraSettings {
+  std::string uri;     ///< empty: the first device; or a device URI or an .oni path
+  std::string serial;  ///< pick a device by serial number
+};
+
+struct CameraSettings {
+  std::string backend = "sim";  ///< "sim", "replay", "openni2", "freenect"
+  bool realtime = true;         ///< pace frames at their timestamps (sim, replay)
+  SimCameraSettings sim;
+  ReplayCameraSettings replay;
+  OpenNI2CameraSettings openni2;
+};
+
+/// The camera the settings name, Closed (call open()). Errors are one line:
+/// ErrorCode::InvalidArgument for an unknown name ("unknown camera backend 'x' (known:
+/// sim, replay, openni2, freenect)") or bad settings, ErrorCode::Unsupported for a backend
+/// this build lacks ("camera backend 'openni2' is not built into this armcap (OpenNI2 was
+/// not found at build time)").
+hal::Result<std::unique_ptr<hal::Camera>> makeCamera(const CameraSettings& settings);
+
+/// Every backend name makeCamera() knows, and whether this build has it.
+struct CameraBackendEntry {
+  std::string name;
+  bool built = false;
+  std::string note;  ///< why it is missing, or what it is
+};
+std::vector<CameraBackendEntry> cameraBackends();
+
+/// The scene a "sim" camera with these settings renders (also used for ground truth).
+/// Throws std::invalid_argument for invalid settings.
+std::shared_ptr<ProtocolScene> makeProtocolScene(const SimCameraSettings& settings);
+
+}  // namespace armcap::daemon

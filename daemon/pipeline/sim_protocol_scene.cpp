@@ -1,0 +1,252 @@
+// ProtocolScene: the protocol of algo/motion put on a seated body in front of a simulated Kinect.
+#include <armcap/daemon/sim_protocol_scene.h>
+
+#include <opencv2/aruco.hpp>
+#include <opencv2/core.hpp>
+
+#include <cmath>
+#include <stdexcept>
+
+namespace armcap::daemon {
+namespace {
+
+using algo::Mat3;
+using algo::Vec3;
+
+Vec3 add(Vec3 a, Vec3 b) { return {a.x + b.x, a.y + b.y, a.z + b.z}; }
+Vec3 sub(Vec3 a, Vec3 b) { return {a.x - b.x, a.y - b.y, a.z - b.z}; }
+Vec3 scale(double s, Vec3 a) { return {s * a.x, s * a.y, s * a.z}; }
+Vec3 mul(const Mat3& m, Vec3 v) {
+  return {m[0] * v.x + m[1] * v.y + m[2] * v.z, m[3] * v.x + m[4] * v.y + m[5] * v.z,
+          m[6] * v.x + m[7] * v.y + m[8] * v.z};
+}
+Vec3 mulT(const Mat3& m, Vec3 v) {
+  return {m[0] * v.x + m[3] * v.y + m[6] * v.z, m[1] * v.x + m[4] * v.y + m[7] * v.z,
+          m[2] * v.x + m[5] * v.y + m[8] * v.z};
+}
+Mat3 mul(const Mat3& a, const Mat3& b) {
+  Mat3 c{};
+  for (int r = 0; r < 3; ++r)
+    for (int k = 0; k < 3; ++k)
+      for (int j = 0; j < 3; ++j) c[3 * r + j] += a[3 * r + k] * b[3 * k + j];
+  return c;
+}
+Vec3 cross(Vec3 a, Vec3 b) {
+  return {a.y * b.z - a.z * b.y, a.z * b.x - a.x * b.z, a.x * b.y - a.y * b.x};
+}
+Vec3 unit(Vec3 a) {
+  const double n = std::sqrt(a.x * a.x + a.y * a.y + a.z * a.z);
+  return scale(1.0 / n, a);
+}
+Mat3 rotZ(double a) { return {std::cos(a), -std::sin(a), 0, std::sin(a), std::cos(a), 0, 0, 0, 1}; }
+
+// Clothing and skin (linear reflectance): a short-sleeved blue shirt, dark trousers.
+constexpr hal::SimColour kShirt{0.16, 0.22, 0.40};
+constexpr hal::SimColour kSkin{0.62, 0.42, 0.32};
+constexpr hal::SimColour kHair{0.08, 0.06, 0.05};
+constexpr hal::SimColour kTrousers{0.10, 0.10, 0.13};
+constexpr hal::SimColour kChair{0.35, 0.22, 0.12};
+constexpr hal::SimColour kWall{0.70, 0.68, 0.62};
+constexpr hal::SimColour kFloor{0.40, 0.36, 0.30};
+
+std::vector<uint8_t> arucoCells(int id) {
+  // DICT_4X4_50 with its one-cell black frame: 6 x 6 cells (recording.md's markers).
+  const cv::Ptr<cv::aruco::Dictionary> dictionary =
+      cv::aruco::getPredefinedDictionary(cv::aruco::DICT_4X4_50);
+  cv::Mat image;
+  cv::aruco::drawMarker(dictionary, id, 6, image, 1);
+  return std::vector<uint8_t>(image.datastart, image.dataend);
+}
+
+}  // namespace
+
+int markerIdFromName(const std::string& name) {
+  if (name == "shoulder" || name == "0") return 0;
+  if (name == "elbow" || name == "1") return 1;
+  if (name == "hand" || name == "2") return 2;
+  return -1;
+}
+
+ProtocolScene::ProtocolScene(const ProtocolSceneSettings& settings) : settings_(settings) {
+  const SimMounting& mount = settings.mounting;
+  if (!(std::abs(mount.tilt_deg) <= 27))
+    throw std::invalid_argument("sim scene: camera tilt must be within +-27 deg (Kinect motor)");
+  if (!(mount.distance_m >= 0.6))
+    throw std::invalid_argument("sim scene: camera distance must be at least 0.6 m");
+  if (!(settings.markerSide_m > 0.005 && settings.markerSide_m < 0.5))
+    throw std::invalid_argument("sim scene: marker side must be 5 mm .. 0.5 m");
+  for (const SimOcclusion& o : settings.occlusions)
+    if (o.markerId < 0 || o.markerId > 2 || !(o.end_s > o.start_s))
+      throw std::invalid_argument("sim scene: an occlusion needs marker 0..2 and end > start");
+  subject_ = algo::makeSubject(settings.subject, settings.side);
+  trajectory_ = algo::makeProtocol(subject_, settings.protocol);
+  for (int id = 0; id < 3; ++id) markerCells_[id] = arucoCells(id);
+
+  // Camera pose: p_B = R_BC p_C + c_B, R_BC = R0 Rx(tilt) (kinematics.md's default mounting
+  // turned up by the tilt). Built in right-arm coordinates; toCamera() mirrors for the left.
+  const double tilt = algo::deg2rad(mount.tilt_deg);
+  const Mat3 rx{1, 0, 0, 0, std::cos(tilt), -std::sin(tilt), 0, std::sin(tilt), std::cos(tilt)};
+  const Mat3 r0 = settings.side == algo::Side::Right ? Mat3{1, 0, 0, 0, -1, 0, 0, 0, -1}
+                                                     : Mat3{-1, 0, 0, 0, -1, 0, 0, 0, 1};
+  bodyFromCamera_ = mul(r0, rx);
+  const double h = subject_.height_m;
+  const double height = std::isnan(mount.height_m) ? -0.288 * h : mount.height_m;
+  cameraCentre_ = {mount.forward_m, height,
+                   settings.side == algo::Side::Right ? mount.distance_m : -mount.distance_m};
+
+  // The still part of the scene, right-arm body coordinates, converted once.
+  const double midline = -0.5 * subject_.shoulderWidth_m;
+  const double seatY = -subject_.shoulderAboveSeat_m;
+  const double hipY = seatY + 0.05 * h;
+  const double s = h / 1.8;
+  auto vec = [&](Vec3 p) {
+    const Vec3 c = toCamera(p);
+    return hal::SimVec3{c.x, c.y, c.z};
+  };
+  auto ellipsoid = [&](Vec3 centre, Vec3 semi, hal::SimColour colour) {
+    hal::SimEllipsoid e;
+    e.centre = vec(centre);
+    e.axes = {toCameraDirection({1, 0, 0}), toCameraDirection({0, 1, 0}),
+              toCameraDirection({0, 0, 1})};
+    e.semiAxes_m = {semi.x, semi.y, semi.z};
+    e.colour = colour;
+    return e;
+  };
+  auto box = [&](Vec3 centre, Vec3 half, hal::SimColour colour) {
+    hal::SimBox b;
+    b.centre = vec(centre);
+    b.axes = {toCameraDirection({1, 0, 0}), toCameraDirection({0, 1, 0}),
+              toCameraDirection({0, 0, 1})};
+    b.halfSize_m = {half.x, half.y, half.z};
+    b.colour = colour;
+    return b;
+  };
+  auto capsule = [&](Vec3 a, Vec3 b, double r, hal::SimColour colour) {
+    return hal::SimCapsule{vec(a), vec(b), r, colour};
+  };
+  hal::SimSnapshot& w = still_;
+  const double floorY = seatY - 0.45;
+  w.planes.push_back({vec({0, floorY, 0}), toCameraDirection({0, 1, 0}), kFloor, 0.5});
+  w.planes.push_back({vec({0, 0, midline - 0.9}), toCameraDirection({0, 0, 1}), kWall, 0.0});
+  // Chair: seat, back rest, legs.
+  const double chairBack = -0.5 * subject_.chestDepth_m - 0.04;
+  w.boxes.push_back(box({0.05, seatY - 0.03, midline}, {0.23, 0.03, 0.23}, kChair));
+  w.boxes.push_back(box({chairBack - 0.02, seatY + 0.30, midline}, {0.02, 0.28, 0.21}, kChair));
+  for (double dx : {-0.16, 0.26})
+    for (double dz : {-0.20, 0.20})
+      w.boxes.push_back(box({dx, seatY - 0.25, midline + dz}, {0.02, 0.20, 0.02}, kChair));
+  // Trunk, pelvis, deltoid, neck, head (with hair on the back and top).
+  const double ru = subject_.upperArmRadius_m;
+  w.ellipsoids.push_back(ellipsoid({-0.01, -0.27 * s, midline},
+                                   {0.5 * subject_.chestDepth_m, 0.31 * s, 0.17 * s}, kShirt));
+  w.ellipsoids.push_back(
+      ellipsoid({0.0, hipY + 0.02, midline}, {0.12 * s, 0.11 * s, 0.18 * s}, kTrousers));
+  w.ellipsoids.push_back(
+      ellipsoid({0.0, -0.015, -1.1 * ru}, {1.1 * ru, 1.1 * ru, 1.1 * ru}, kShirt));
+  const double headY = 0.182 * h - 0.5 * subject_.headHeight_m;
+  w.ellipsoids.push_back(
+      ellipsoid({-0.01, headY + 0.01, midline}, {0.10 * s, 0.12 * s, 0.08 * s}, kHair));
+  w.ellipsoids.push_back(
+      ellipsoid({0.012, headY - 0.005, midline}, {0.10 * s, 0.115 * s, 0.078 * s}, kSkin));
+  w.capsules.push_back(
+      capsule({-0.01, -0.02, midline}, {-0.01, headY - 0.08 * s, midline}, 0.055 * s, kSkin));
+  // The other arm, resting: upper arm down, forearm forward on the thigh.
+  const double otherZ = -subject_.shoulderWidth_m - 0.0;
+  const Vec3 otherElbow{0.02, -subject_.arm.upperArm_m, otherZ + 0.03};
+  w.capsules.push_back(capsule({0, -0.02, otherZ + ru}, otherElbow, ru, kShirt));
+  w.capsules.push_back(
+      capsule(otherElbow, {0.30 * s, hipY + 0.10, otherZ + 0.10}, subject_.forearmRadius_m, kSkin));
+  // Thighs forward from the hips, shanks down to the floor.
+  for (double dz : {-0.09 * s, 0.09 * s}) {
+    const Vec3 hip{0.0, hipY, midline + dz};
+    const Vec3 knee{subject_.thighLength_m, hipY + 0.02, midline + 1.2 * dz};
+    const Vec3 ankle{subject_.thighLength_m + 0.05, floorY + 0.08, midline + 1.2 * dz};
+    w.capsules.push_back(capsule(hip, knee, 0.075 * s, kTrousers));
+    w.capsules.push_back(capsule(knee, ankle, 0.055 * s, kTrousers));
+  }
+}
+
+Vec3 ProtocolScene::toCamera(Vec3 p) const {
+  if (settings_.side == algo::Side::Left) p.z = -p.z;
+  return mulT(bodyFromCamera_, sub(p, cameraCentre_));
+}
+
+hal::SimVec3 ProtocolScene::toCameraDirection(Vec3 d) const {
+  if (settings_.side == algo::Side::Left) d.z = -d.z;
+  const Vec3 c = mulT(bodyFromCamera_, d);
+  return {c.x, c.y, c.z};
+}
+
+double ProtocolScene::duration_s() const { return trajectory_.duration_s(); }
+
+std::optional<std::array<double, 9>> ProtocolScene::bodyFromCamera() const {
+  return bodyFromCamera_;
+}
+
+SimTruth ProtocolScene::truthAt(double time_s) const {
+  SimTruth t;
+  t.time_s = time_s;
+  t.theta = trajectory_.anglesAt(time_s);
+  // Right-arm chain, mirrored by toCamera() for a left arm (kinematics.md).
+  const algo::ArmPoints p = algo::forwardKinematics(t.theta, subject_.arm, algo::Side::Right);
+  t.shoulder = toCamera({0, 0, 0});
+  t.elbow = toCamera(p.elbow);
+  t.hand = toCamera(p.hand);
+  for (const SimOcclusion& o : settings_.occlusions)
+    if (time_s >= o.start_s && time_s <= o.end_s) t.covered[o.markerId] = true;
+  return t;
+}
+
+hal::SimSnapshot ProtocolScene::snapshotAt(double time_s) const {
+  hal::SimSnapshot snap = still_;
+  const algo::JointAngles theta = trajectory_.anglesAt(time_s);
+  const algo::ArmPoints p = algo::forwardKinematics(theta, subject_.arm, algo::Side::Right);
+  const Mat3 shoulder = algo::shoulderRotation(theta);
+  const Mat3 forearm = mul(shoulder, rotZ(theta[3]));
+  const Vec3 elbowAxis = mul(shoulder, Vec3{0, 0, 1});  // lateral at the zero pose
+  const Vec3 humerusUp = mul(shoulder, Vec3{0, 1, 0});
+  const Vec3 forearmUp = mul(forearm, Vec3{0, 1, 0});  // from the hand towards the elbow
+  const double ru = subject_.upperArmRadius_m, rf = subject_.forearmRadius_m;
+  auto vec = [&](Vec3 q) {
+    const Vec3 c = toCamera(q);
+    return hal::SimVec3{c.x, c.y, c.z};
+  };
+  // Segment surfaces pass through the markers: axes offset medially by the radius.
+  const Vec3 wrist =
+      add(p.elbow, scale(-(subject_.arm.forearm_m - 0.4 * subject_.handLength_m), forearmUp));
+  snap.capsules.push_back(
+      {vec(scale(-ru, elbowAxis)), vec(sub(p.elbow, scale(ru, elbowAxis))), ru, kShirt});
+  snap.capsules.push_back({vec(sub(p.elbow, scale(rf, elbowAxis))),
+                           vec(sub(wrist, scale(0.8 * rf, elbowAxis))), rf, kSkin});
+  hal::SimEllipsoid hand;
+  const double halfThick = 0.5 * subject_.handThickness_m;
+  hand.centre = vec(
+      sub(add(wrist, scale(-0.5 * subject_.handLength_m, forearmUp)), scale(halfThick, elbowAxis)));
+  hand.axes = {toCameraDirection(forearmUp), toCameraDirection(elbowAxis),
+               toCameraDirection(cross(forearmUp, elbowAxis))};
+  hand.semiAxes_m = {0.5 * subject_.handLength_m, halfThick, 0.5 * subject_.handWidth_m};
+  hand.colour = kSkin;
+  snap.ellipsoids.push_back(hand);
+
+  const SimTruth truth = truthAt(time_s);
+  auto marker = [&](int id, Vec3 centre, Vec3 normal, Vec3 up) {
+    hal::SimMarker m;
+    m.id = id;
+    m.centre = vec(centre);
+    m.normal = toCameraDirection(normal);
+    m.up = toCameraDirection(up);
+    m.side_m = settings_.markerSide_m;
+    m.whiteBorder_m = 0.16 * settings_.markerSide_m;
+    m.cells = markerCells_[id];
+    m.covered = truth.covered[id];
+    m.coverColour = kShirt;
+    return m;
+  };
+  // Mk3 on the acromion faces laterally and 15 deg up; Mk1 and Mk2 face along the elbow axis.
+  snap.markers.push_back(marker(0, {0, 0, 0}, unit({0, 0.27, 1}), {0, 1, -0.27}));
+  snap.markers.push_back(marker(1, p.elbow, elbowAxis, humerusUp));
+  snap.markers.push_back(marker(2, p.hand, elbowAxis, forearmUp));
+  return snap;
+}
+
+}  // namespace armcap::daemon

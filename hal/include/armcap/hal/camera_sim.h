@@ -1,0 +1,65 @@
+// The simulated Kinect: a Camera backend that renders a SimScene with a Kinect v1's flaws.
+//
+// Production code runs unchanged on it (house style: simulation is a first-class board).
+// Frames carry the device timestamps of SimFrameClock (0 at the first frame, 25-30 Hz with
+// jitter and drops unless effects.irregularTiming is off); frame k is rendered at its own
+// timestamp, so the same settings give the same bytes.
+//
+// Fault injection (for the daemon's system tests): with settings.controlFifo set, the camera
+// reads one command per line from that FIFO (created if missing; write with
+// `echo unplug > FIFO`):
+//   unplug    read() reports ReadStatus::DeviceLost from now on, and open() fails with
+//             ErrorCode::NotFound "simulated camera unplugged", until replug
+//   replug    the device is back: open() works again (the owner must close() and open())
+//   stall S   no frames for S seconds (read() times out), then frames resume; the device
+//             clock keeps running, so the first frame after a stall shows the gap
+// Unknown lines are ignored (lastError() names the last one). Commands take effect at the
+// next open() or read().
+#pragma once
+
+#include <armcap/hal/camera.h>
+#include <armcap/hal/sim_scene.h>
+
+#include <memory>
+#include <string>
+
+namespace armcap::hal {
+
+struct CameraSimSettings {
+  std::shared_ptr<const SimScene> scene;  ///< required
+  Intrinsics intrinsics;                  ///< default: a Kinect v1 colour camera, 640x480
+  SimEffects effects;                     ///< default: every flaw on
+  uint64_t seed = 1;                      ///< noise and timing stream
+  bool realtime = false;    ///< pace frames at their timestamps (live daemon); else as fast as
+                            ///< rendering goes (recordings, tests)
+  bool loop = false;        ///< after the scene's duration start it again (time keeps going)
+  double duration_s = 0;    ///< stop (EndOfStream) after this long; 0 = one scene pass, or
+                            ///< never with loop
+  std::string controlFifo;  ///< optional fault-injection FIFO (see above)
+  std::string device = "Simulated Kinect for Xbox 360 (armcap sim)";
+};
+
+/// Threads: as Camera (one thread at a time; callback mode on its own delivery thread).
+class CameraSim final : public Camera {
+ public:
+  explicit CameraSim(CameraSimSettings settings);
+  ~CameraSim() override;
+
+  Status open() override;
+  const CameraInfo& info() const override;
+  Status start() override;
+  ReadStatus read(Frame& frame, int timeout_ms) override;
+  void stop() override;
+  void close() override;
+  Status lastError() const override;
+
+  /// The scene time of the last frame read() delivered (device time modulo the scene's
+  /// duration when looping): what a caller uses to look up the ground truth.
+  double lastSceneTime_s() const;
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+}  // namespace armcap::hal

@@ -1,0 +1,229 @@
+// CameraSim: the Camera lifecycle around SimRenderer, real-time pacing and the control FIFO.
+#include <armcap/hal/camera_sim.h>
+
+#include "sim_internal.h"
+
+#include <cerrno>
+#include <chrono>
+#include <cmath>
+#include <cstring>
+#include <sstream>
+#include <thread>
+
+#include <fcntl.h>
+#include <sys/stat.h>
+#include <unistd.h>
+
+namespace armcap::hal {
+
+namespace {
+enum class State { Closed, Open, Streaming };
+}
+
+struct CameraSim::Impl {
+  CameraSimSettings settings;
+  State state = State::Closed;
+  CameraInfo info;
+  std::unique_ptr<SimRenderer> renderer;
+  std::unique_ptr<SimFrameClock> clock;
+  uint64_t delivered = 0;       // frames delivered since start()
+  uint64_t rendered = 0;        // frames rendered since open() (the noise index)
+  double nextDeviceTime_s = 0;  // timestamp of the next frame
+  double streamStart_host_s = 0;
+  double lastSceneTime_s = 0;
+  // Fault injection.
+  int controlFd = -1;
+  std::string controlBuffer;
+  bool unplugged = false;
+  double stallUntil_host_s = 0;
+  double pendingSkip_s = 0;  // stall seconds still to leave as a gap in the device clock
+  Status lastError;
+
+  void pollControl();
+  void handleCommand(const std::string& line);
+};
+
+void CameraSim::Impl::pollControl() {
+  if (settings.controlFifo.empty()) return;
+  if (controlFd < 0) {
+    // O_RDWR keeps a writer on the FIFO ourselves, so reads never see end-of-file between
+    // two `echo ... > FIFO` and never block.
+    if (mkfifo(settings.controlFifo.c_str(), 0600) != 0 && errno != EEXIST) {
+      lastError = {ErrorCode::IoError, "cannot create control FIFO " + settings.controlFifo + ": " +
+                                           std::strerror(errno)};
+      return;
+    }
+    controlFd = ::open(settings.controlFifo.c_str(), O_RDWR | O_NONBLOCK | O_CLOEXEC);
+    if (controlFd < 0) {
+      lastError = {ErrorCode::IoError, "cannot open control FIFO " + settings.controlFifo + ": " +
+                                           std::strerror(errno)};
+      return;
+    }
+  }
+  char buffer[256];
+  for (;;) {
+    const ssize_t n = ::read(controlFd, buffer, sizeof buffer);
+    if (n <= 0) break;
+    controlBuffer.append(buffer, static_cast<size_t>(n));
+  }
+  size_t end;
+  while ((end = controlBuffer.find('\n')) != std::string::npos) {
+    handleCommand(controlBuffer.substr(0, end));
+    controlBuffer.erase(0, end + 1);
+  }
+}
+
+void CameraSim::Impl::handleCommand(const std::string& line) {
+  std::istringstream words(line);
+  std::string command;
+  words >> command;
+  if (command.empty()) return;
+  if (command == "unplug") {
+    unplugged = true;
+    lastError = {ErrorCode::DeviceLost, "simulated camera unplugged"};
+  } else if (command == "replug") {
+    unplugged = false;
+    lastError = Status::ok();
+  } else if (command == "stall") {
+    double seconds = 0;
+    if (words >> seconds && seconds > 0 && std::isfinite(seconds)) {
+      stallUntil_host_s = std::max(stallUntil_host_s, monotonicNow_s()) + seconds;
+      pendingSkip_s += seconds;
+    } else {
+      lastError = {ErrorCode::InvalidArgument, "control FIFO: 'stall' needs seconds > 0: " + line};
+    }
+  } else {
+    lastError = {ErrorCode::InvalidArgument, "control FIFO: unknown command '" + line + "'"};
+  }
+}
+
+CameraSim::CameraSim(CameraSimSettings settings) : impl_(std::make_unique<Impl>()) {
+  impl_->settings = std::move(settings);
+}
+
+CameraSim::~CameraSim() {
+  stopDelivery();
+  close();
+  if (impl_->controlFd >= 0) ::close(impl_->controlFd);
+}
+
+Status CameraSim::open() {
+  Impl& m = *impl_;
+  if (m.state != State::Closed)
+    return {ErrorCode::InvalidState, "simulated camera is already open"};
+  m.pollControl();
+  if (m.unplugged) return {ErrorCode::NotFound, "simulated camera unplugged"};
+  if (!m.settings.scene) return {ErrorCode::InvalidArgument, "simulated camera has no scene"};
+  const Intrinsics& k = m.settings.intrinsics;
+  if (k.width <= 0 || k.height <= 0 || !(k.fx > 0) || !(k.fy > 0))
+    return {ErrorCode::InvalidArgument,
+            "simulated camera: intrinsics need width, height, fx, fy > 0"};
+  if (!(m.settings.effects.nominalRate_Hz > 0))
+    return {ErrorCode::InvalidArgument, "simulated camera: nominal rate must be > 0 Hz"};
+  m.info = CameraInfo{};
+  m.info.backend = "sim";
+  m.info.device = m.settings.device;
+  m.info.serial = "sim-seed-" + std::to_string(m.settings.seed);
+  m.info.intrinsics = k;
+  m.info.depthFactor = 1000;
+  m.info.nominalRateHz = m.settings.effects.nominalRate_Hz;
+  m.info.bodyFromCamera = m.settings.scene->bodyFromCamera();
+  m.renderer = std::make_unique<SimRenderer>(k, m.settings.effects, m.settings.seed);
+  m.clock = std::make_unique<SimFrameClock>(m.settings.effects, m.settings.seed);
+  m.rendered = 0;
+  m.pendingSkip_s = 0;
+  m.nextDeviceTime_s = m.clock->next();
+  m.state = State::Open;
+  return Status::ok();
+}
+
+const CameraInfo& CameraSim::info() const { return impl_->info; }
+
+Status CameraSim::start() {
+  Impl& m = *impl_;
+  if (m.state == State::Streaming) return Status::ok();
+  if (m.state != State::Open) return {ErrorCode::InvalidState, "simulated camera is not open"};
+  m.state = State::Streaming;
+  m.delivered = 0;
+  m.streamStart_host_s = monotonicNow_s() - m.nextDeviceTime_s;
+  return Status::ok();
+}
+
+ReadStatus CameraSim::read(Frame& frame, int timeout_ms) {
+  Impl& m = *impl_;
+  if (m.state != State::Streaming) {
+    m.lastError = {ErrorCode::InvalidState, "simulated camera is not streaming"};
+    return ReadStatus::Error;
+  }
+  m.pollControl();
+  if (m.unplugged) {
+    m.lastError = {ErrorCode::DeviceLost, "simulated camera unplugged"};
+    return ReadStatus::DeviceLost;
+  }
+  const double deadline_s = monotonicNow_s() + std::max(0, timeout_ms) * 1e-3;
+  // A stall: nothing until it is over (or the caller's timeout).
+  while (monotonicNow_s() < m.stallUntil_host_s) {
+    const double wait_s = std::min(m.stallUntil_host_s, deadline_s) - monotonicNow_s();
+    if (wait_s > 0)
+      std::this_thread::sleep_for(std::chrono::duration<double>(std::min(wait_s, 0.05)));
+    m.pollControl();
+    if (m.unplugged) return ReadStatus::DeviceLost;
+    if (monotonicNow_s() >= deadline_s && monotonicNow_s() < m.stallUntil_host_s)
+      return ReadStatus::Timeout;
+  }
+  const double sceneDuration_s = m.settings.scene->duration_s();
+  const double limit_s = m.settings.duration_s > 0 ? m.settings.duration_s
+                         : m.settings.loop         ? INFINITY
+                                                   : sceneDuration_s;
+  if (m.settings.realtime) {
+    // Behind (after a stall or a slow render): the frames whose time has passed are lost,
+    // as with a real device, so the stream shows the gap.
+    while (m.streamStart_host_s + m.nextDeviceTime_s < monotonicNow_s() - 0.1 &&
+           m.nextDeviceTime_s <= limit_s)
+      m.nextDeviceTime_s = m.clock->next();
+  } else if (m.pendingSkip_s > 0) {
+    // As fast as possible: a stall still leaves its gap in the device clock.
+    const double resume_s = m.nextDeviceTime_s + m.pendingSkip_s;
+    while (m.nextDeviceTime_s < resume_s) m.nextDeviceTime_s = m.clock->next();
+  }
+  m.pendingSkip_s = 0;
+  const double deviceTime_s = m.nextDeviceTime_s;
+  if (deviceTime_s > limit_s) return ReadStatus::EndOfStream;
+  if (m.settings.realtime) {
+    const double due_s = m.streamStart_host_s + deviceTime_s;
+    if (due_s > deadline_s) {
+      const double wait_s = deadline_s - monotonicNow_s();
+      if (wait_s > 0) std::this_thread::sleep_for(std::chrono::duration<double>(wait_s));
+      return ReadStatus::Timeout;
+    }
+    const double wait_s = due_s - monotonicNow_s();
+    if (wait_s > 0) std::this_thread::sleep_for(std::chrono::duration<double>(wait_s));
+  }
+  double sceneTime_s = deviceTime_s;
+  if (m.settings.loop && sceneDuration_s > 0)
+    sceneTime_s = std::fmod(deviceTime_s, sceneDuration_s);
+  m.renderer->render(*m.settings.scene, m.rendered++, sceneTime_s, frame);
+  frame.number = m.delivered++;
+  frame.deviceTime_s = deviceTime_s;
+  frame.hostMonotonic_s = monotonicNow_s();
+  m.lastSceneTime_s = sceneTime_s;
+  m.nextDeviceTime_s = m.clock->next();
+  return ReadStatus::Frame;
+}
+
+void CameraSim::stop() {
+  if (impl_->state == State::Streaming) impl_->state = State::Open;
+}
+
+void CameraSim::close() {
+  stop();
+  impl_->state = State::Closed;
+  impl_->renderer.reset();
+  impl_->clock.reset();
+}
+
+Status CameraSim::lastError() const { return impl_->lastError; }
+
+double CameraSim::lastSceneTime_s() const { return impl_->lastSceneTime_s; }
+
+}  // namespace armcap::hal
