@@ -21,4 +21,7 @@ endif()
 # cmd_ik: the trajectory stage (resample, gap fill, filter, IK) on a TRC file.
 target_sources(armcap PRIVATE cmd_ik.cpp)
 target_link_libraries(armcap PRIVATE daemon_pipeline)
+# cmd_markers: the printable A4 marker sheet (the one file using the aruco drawing API).
+target_sources(armcap PRIVATE cmd_markers.cpp)
+target_link_libraries(armcap PRIVATE opencv_core opencv_imgproc opencv_imgcodecs opencv_aruco)
 install(TARGETS armcap RUNTIME DESTINATION bin)

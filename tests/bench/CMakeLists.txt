@@ -6,8 +6,11 @@ armcap_bench(bench_model SOURCES model_bench.cpp LIBS algo_model benchmark::benc
 # ik: the constrained IK on 10 s / 60 s / 600 s sessions (time, windows, memory)
 armcap_bench(bench_ik SOURCES bench_ik.cpp LIBS algo_ik algo_signal)
 
-# signal: resample + gap fill + filtfilt on 10 s .. 1 h sessions; TRC/CSV read and write
-armcap_bench(bench_signal SOURCES bench_signal.cpp LIBS algo_signal daemon_formats)
+# camera: recording write (recorder cost per PNG level) and replay read + decode, 640x480
+armcap_bench(bench_replay SOURCES bench_replay.cpp LIBS hal_replay)
 
 # sim: the simulated Kinect, render only (ideal / all effects) and render + PNG write
 armcap_bench(bench_sim SOURCES bench_sim.cpp LIBS daemon_pipeline hal_replay opencv_imgcodecs)
+
+# signal: resample + gap fill + filtfilt on 10 s .. 1 h sessions; TRC/CSV read and write
+armcap_bench(bench_signal SOURCES bench_signal.cpp LIBS algo_signal daemon_formats)

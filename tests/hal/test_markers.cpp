@@ -1,0 +1,172 @@
+// armcap markers: the sheet rendered back to pixels holds ids 0,1,2 at exactly 50 mm.
+#include <gtest/gtest.h>
+#include <opencv2/aruco.hpp>
+#include <opencv2/core.hpp>
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+
+#include <cmath>
+#include <cstdlib>
+#include <map>
+#include <string>
+#include <vector>
+
+#include "commands.h"
+#include "test_support.h"
+
+namespace armcap::cli {
+namespace {
+
+using hal::test::TempDir;
+
+int runMarkersWith(std::vector<std::string> args) {
+  args.insert(args.begin(), "armcap markers");
+  std::vector<char*> argv;
+  for (std::string& a : args) argv.push_back(a.data());
+  return runMarkers(static_cast<int>(argv.size()), argv.data());
+}
+
+bool haveProgram(const std::string& name) {
+  return std::system(("command -v " + name + " >/dev/null 2>&1").c_str()) == 0;
+}
+
+// Detects markers and returns id -> mean side length in pixels.
+std::map<int, double> detect(const cv::Mat& image, cv::aruco::PREDEFINED_DICTIONARY_NAME name) {
+  std::vector<std::vector<cv::Point2f>> corners;
+  std::vector<int> ids;
+  cv::Ptr<cv::aruco::DetectorParameters> params = cv::aruco::DetectorParameters::create();
+  params->cornerRefinementMethod = cv::aruco::CORNER_REFINE_SUBPIX;
+  cv::aruco::detectMarkers(image, cv::aruco::getPredefinedDictionary(name), corners, ids, params);
+  std::map<int, double> sides;
+  for (std::size_t i = 0; i < ids.size(); ++i) {
+    double sum = 0;
+    for (int k = 0; k < 4; ++k) sum += cv::norm(corners[i][k] - corners[i][(k + 1) % 4]);
+    sides[ids[i]] = sum / 4;
+  }
+  return sides;
+}
+
+// The checks every rendering must pass: A4 at dpi, three ids, each side size_mm within 1%.
+void expectSheet(const cv::Mat& image, double dpi, double size_mm, const std::vector<int>& ids,
+                 cv::aruco::PREDEFINED_DICTIONARY_NAME name = cv::aruco::DICT_4X4_50) {
+  ASSERT_FALSE(image.empty());
+  EXPECT_NEAR(image.cols, 210 / 25.4 * dpi, 1.5);
+  EXPECT_NEAR(image.rows, 297 / 25.4 * dpi, 1.5);
+  const std::map<int, double> sides = detect(image, name);
+  EXPECT_EQ(sides.size(), ids.size());
+  const double expected_px = size_mm / 25.4 * dpi;
+  for (int id : ids) {
+    ASSERT_EQ(sides.count(id), 1u) << "id " << id << " not detected";
+    EXPECT_NEAR(sides.at(id), expected_px, 0.01 * expected_px) << "id " << id;
+  }
+}
+
+// The scale bar's outer outline: the one long dark shape about 20 times wider than high.
+double scaleBarLength_mm(const cv::Mat& gray, double dpi) {
+  cv::Mat dark;
+  cv::threshold(gray, dark, 128, 255, cv::THRESH_BINARY_INV);
+  std::vector<std::vector<cv::Point>> contours;
+  cv::findContours(dark, contours, cv::RETR_EXTERNAL, cv::CHAIN_APPROX_SIMPLE);
+  double length_mm = 0;
+  int found = 0;
+  for (const auto& contour : contours) {
+    const cv::Rect box = cv::boundingRect(contour);
+    const double aspect = static_cast<double>(box.width) / box.height;
+    if (aspect > 15 && aspect < 25 && box.width > 50 / 25.4 * dpi) {  // not a crop mark
+      length_mm = box.width / dpi * 25.4;
+      ++found;
+    }
+  }
+  EXPECT_EQ(found, 1) << "expected exactly one scale bar";
+  return length_mm;
+}
+
+TEST(MarkerSheet, PngHoldsTheThreeMarkersAtExactlyFiftyMillimetres) {
+  TempDir dir;
+  ASSERT_EQ(runMarkersWith({"--out", dir / "sheet.png", "--dpi", "200"}), 0);
+  const cv::Mat image = cv::imread(dir / "sheet.png", cv::IMREAD_GRAYSCALE);
+  expectSheet(image, 200, 50, {0, 1, 2});
+  EXPECT_NEAR(scaleBarLength_mm(image, 200), 100, 1.0);
+  // The pHYs chunk says 200 dpi = 7874 pixels per metre, so that it prints at size.
+  const std::string png = hal::test::readText(dir / "sheet.png");
+  ASSERT_EQ(png.substr(37, 4), "pHYs");
+  const auto byte = [&](int i) { return static_cast<uint32_t>(static_cast<uint8_t>(png[i])); };
+  EXPECT_EQ(byte(41) << 24 | byte(42) << 16 | byte(43) << 8 | byte(44), 7874u);
+}
+
+TEST(MarkerSheet, SizeDictionaryAndIdsAreConfigurable) {
+  TempDir dir;
+  ASSERT_EQ(runMarkersWith({"--out", dir / "big.png", "--dpi", "150", "--size-mm", "55",
+                            "--dictionary", "DICT_5X5_100", "--ids", "7,42,99"}),
+            0);
+  expectSheet(cv::imread(dir / "big.png", cv::IMREAD_GRAYSCALE), 150, 55, {7, 42, 99},
+              cv::aruco::DICT_5X5_100);
+}
+
+TEST(MarkerSheet, SvgRendersAtSize) {
+  if (!haveProgram("rsvg-convert"))
+    GTEST_SKIP() << "rsvg-convert not installed (apt-get install librsvg2-bin)";
+  TempDir dir;
+  ASSERT_EQ(runMarkersWith({"--out", dir / "sheet.svg"}), 0);
+  const std::string command = "rsvg-convert --dpi-x 150 --dpi-y 150 --background-color white -o " +
+                              (dir / "svg.png") + " " + (dir / "sheet.svg");
+  ASSERT_EQ(std::system(command.c_str()), 0) << command;
+  const cv::Mat image = cv::imread(dir / "svg.png", cv::IMREAD_GRAYSCALE);
+  expectSheet(image, 150, 50, {0, 1, 2});
+  EXPECT_NEAR(scaleBarLength_mm(image, 150), 100, 1.0);
+}
+
+TEST(MarkerSheet, PdfRendersAtSize) {
+  if (!haveProgram("pdftoppm"))
+    GTEST_SKIP() << "pdftoppm not installed (apt-get install poppler-utils)";
+  TempDir dir;
+  ASSERT_EQ(runMarkersWith({"--out", dir / "sheet.pdf"}), 0);
+  const std::string command =
+      "pdftoppm -r 150 -gray -png -singlefile " + (dir / "sheet.pdf") + " " + (dir / "pdf");
+  ASSERT_EQ(std::system(command.c_str()), 0) << command;
+  const cv::Mat image = cv::imread(dir / "pdf.png", cv::IMREAD_GRAYSCALE);
+  expectSheet(image, 150, 50, {0, 1, 2});
+  EXPECT_NEAR(scaleBarLength_mm(image, 150), 100, 1.0);
+  // pdftotext sees the names and the instructions as text (vector, not an image).
+  if (haveProgram("pdftotext")) {
+    ASSERT_EQ(std::system(("pdftotext " + (dir / "sheet.pdf") + " " + (dir / "sheet.txt")).c_str()),
+              0);
+    const std::string text = hal::test::readText(dir / "sheet.txt");
+    EXPECT_NE(text.find("shoulder (Mk3)"), std::string::npos) << text;
+    EXPECT_NE(text.find("Print at 100%"), std::string::npos);
+  }
+}
+
+TEST(MarkerSheet, BadArgumentsGiveOneLineAndNonZeroExit) {
+  TempDir dir;
+  const std::pair<std::vector<std::string>, std::string> cases[] = {
+      {{"--out", dir / "x.jpg"},
+       "error: --out " + (dir / "x.jpg") + ": the name must end in .svg, .pdf or .png\n"},
+      {{"--out", dir / "x.svg", "--dictionary", "DICT_9X9"},
+       "error: unknown --dictionary DICT_9X9 (e.g. DICT_4X4_50, DICT_5X5_100)\n"},
+      {{"--out", dir / "x.svg", "--ids", "0,1,50"},
+       "error: id 50 is not in DICT_4X4_50 (ids 0-49)\n"},
+      {{"--out", dir / "x.svg", "--ids", "0,1,1"}, "error: id 1 is given twice in --ids\n"},
+      {{"--out", dir / "x.svg", "--ids", "0,1"},
+       "error: --ids needs exactly 3 ids (shoulder, elbow, hand)\n"},
+      {{"--out", dir / "x.svg", "--ids", "0,a,2"},
+       "error: --ids must be comma-separated integers like 0,1,2, got \"0,a,2\"\n"},
+      {{"--out", dir / "x.svg", "--size-mm", "150"},
+       "error: markers of 150 mm do not fit on one A4 sheet (58 mm do)\n"},
+      {{"--out", dir / "x.png", "--dpi", "10"}, "error: --dpi must be between 72 and 1200\n"},
+      {{"--out", dir / "no/such/dir/x.svg"},
+       "error: cannot write " + (dir / "no/such/dir/x.svg") + "\n"},
+  };
+  for (const auto& [args, expected] : cases) {
+    testing::internal::CaptureStderr();
+    const int code = runMarkersWith(args);
+    EXPECT_EQ(testing::internal::GetCapturedStderr(), expected);
+    EXPECT_NE(code, 0);
+  }
+  testing::internal::CaptureStderr();
+  EXPECT_EQ(runMarkersWith({}), 2);  // --out is required
+  EXPECT_NE(testing::internal::GetCapturedStderr().find("--out"), std::string::npos);
+}
+
+}  // namespace
+}  // namespace armcap::cli
