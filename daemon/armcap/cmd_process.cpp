@@ -1,0 +1,99 @@
+// armcap process: the paper's whole offline pipeline on a recording (spec/cli.md).
+#include <armcap/daemon/process_pipeline.h>
+
+#include <CLI/CLI.hpp>
+
+#include <cstdio>
+#include <optional>
+#include <string>
+
+#include "cli_common.h"
+#include "commands.h"
+
+namespace armcap::cli {
+
+int runProcess(int argc, char** argv) {
+  CLI::App app{
+      "Runs the whole offline pipeline on a recording (spec/recording.md): marker detection "
+      "and tracking, depth lifting, resampling to 30 Hz, gap filling, zero-phase low-pass "
+      "filtering and constrained IK. Writes markers.trc, angles.csv, angles.mot and "
+      "report.json into --out.",
+      argv[0]};
+  std::string input, outDir, configPath, side, sex;
+  std::optional<double> upperArm_m, forearm_m, height_m, mass_kg;
+  std::string depthSampling;
+  bool quiet = false;
+  app.add_option("INPUT", input, "recording directory (rgb.txt, depth.txt, camera.json)")
+      ->required();
+  app.add_option("--out", outDir, "output directory (created if needed)")->required();
+  app.add_option("--side", side, "arm that moves (overrides subject.json)")
+      ->check(CLI::IsMember({"left", "right"}));
+  app.add_option("--upper-arm-length", upperArm_m, "shoulder to elbow marker, m (l1)")
+      ->check(CLI::Range(0.1, 0.6));
+  app.add_option("--forearm-length", forearm_m, "elbow to hand marker, m (l2)")
+      ->check(CLI::Range(0.1, 0.7));
+  app.add_option("--height", height_m, "subject height, m (torque limit)")
+      ->check(CLI::Range(0.5, 2.5));
+  app.add_option("--mass", mass_kg, "subject mass, kg (torque limit)")
+      ->check(CLI::Range(10.0, 300.0));
+  app.add_option("--sex", sex, "anthropometric tables")->check(CLI::IsMember({"male", "female"}));
+  app.add_option("--config", configPath,
+                 "TOML settings: [pipeline] [subject] [markers] [tracker] [depth] (armcapd.toml "
+                 "works as is)");
+  app.add_option("--depth-sampling", depthSampling,
+                 "marker depth: plane (robust plane over the quad), median, or paper (centre "
+                 "pixel, 3x3 mean when missing)")
+      ->check(CLI::IsMember({"plane", "median", "paper"}));
+  app.add_flag("--quiet", quiet, "no progress on stderr");
+  if (const int code = parseArguments(app, argc, argv); code >= 0) return code;
+
+  daemon::ProcessSettings settings;
+  try {
+    if (!configPath.empty()) daemon::loadProcessConfig(configPath, settings);
+    // Flags last: they override the config file and subject.json.
+    if (!side.empty())
+      settings.subject.side = side == "left" ? algo::Side::Left : algo::Side::Right;
+    if (upperArm_m) settings.subject.upperArm_m = *upperArm_m;
+    if (forearm_m) settings.subject.forearm_m = *forearm_m;
+    if (height_m) settings.subject.height_m = *height_m;
+    if (mass_kg) settings.subject.mass_kg = *mass_kg;
+    if (!sex.empty()) settings.subject.sex = sex == "male" ? algo::Sex::Male : algo::Sex::Female;
+    if (!depthSampling.empty())
+      settings.markers.depth.sampling = algo::depthSamplingFromString(depthSampling.c_str());
+
+    // One progress line per stage (tracking, then the trajectory stage's steps).
+    std::optional<Progress> progress;
+    std::string currentStage;
+    const daemon::ProcessResult result = daemon::processRecording(
+        input, outDir, settings, [&](const std::string& stage, double fraction) {
+          if (!progress || stage != currentStage) {
+            currentStage = stage;
+            progress.reset();
+            progress.emplace("process: " + stage, quiet);
+          }
+          progress->update(100 * fraction, 100);
+        });
+    progress.reset();
+    if (!quiet) {
+      const daemon::MarkerStageSummary& m = result.markers;
+      std::fprintf(stderr, "%zu frames at %.1f Hz; ", m.frames, m.measuredRate_Hz());
+      for (int i = 0; i < algo::kMarkerCount; ++i) {
+        const double n = m.frames > 0 ? double(m.frames) : 1.0;
+        std::fprintf(stderr, "%s %.0f%% found%s", algo::kMarkerNames[i],
+                     100 * (m.markers[i].detected + m.markers[i].tracked) / n,
+                     i + 1 < algo::kMarkerCount ? ", " : "");
+      }
+      std::fprintf(stderr, "; %.1f s (tracking %.2f ms/frame); wrote %s\n", result.timings.total_s,
+                   m.frames ? 1e3 * m.trackingTime_s / m.frames : 0.0, outDir.c_str());
+    }
+  } catch (const daemon::ProcessError& e) {
+    return fail(e.what());
+  } catch (const std::invalid_argument& e) {
+    return fail(e.what());
+  } catch (const std::exception& e) {
+    return fail(std::string("process: ") + e.what());
+  }
+  return 0;
+}
+
+}  // namespace armcap::cli

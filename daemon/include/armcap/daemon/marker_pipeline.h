@@ -1,0 +1,98 @@
+// Camera frames -> marker tracker -> 3D marker samples in the body frame (paper II.B, Fig. 2).
+//
+// The thin adapter between hal (frames) and algo (tracker, depth lifting): it wraps each
+// hal::Frame in algo views without copying, tracks the three markers, lifts their centres
+// with the registered depth, rotates them into the body frame B of kinematics.md and
+// subtracts the shoulder marker (the IK's input, paper II.C). It also counts what happened,
+// for the "tracking" section of report.json.
+#pragma once
+
+#include <armcap/algo/depth_lifting.h>
+#include <armcap/algo/tracker.h>
+#include <armcap/algo/types.h>
+#include <armcap/hal/frame.h>
+
+#include <array>
+#include <cstddef>
+#include <memory>
+#include <string>
+#include <vector>
+
+namespace armcap::daemon {
+
+/// Settings of the detection-tracking and depth stage (TOML [markers], [tracker], [depth]).
+struct MarkerPipelineSettings {
+  algo::TrackerParams tracker;  ///< dictionary, ids, marker size, detector, KLT, re-detection
+  algo::DepthLiftParams depth;  ///< how a marker centre's depth is read
+  /// Which arm moves: picks the default mounting when camera.json has no body_from_camera.
+  algo::Side side = algo::Side::Right;
+};
+
+/// The three markers at one colour frame.
+struct MarkerSample {
+  double time_s = 0;  ///< the frame's device timestamp (the recording's own time base)
+  /// Indexed by algo::MarkerIndex (0 shoulder Mk3, 1 elbow Mk1, 2 hand Mk2).
+  std::array<algo::MarkerState, 3> state{algo::MarkerState::Lost, algo::MarkerState::Lost,
+                                         algo::MarkerState::Lost};
+  std::array<algo::Pixel, 3> centre_px{};  ///< image centre, valid unless Lost
+  std::array<algo::Vec3, 3> camera_m{algo::kMissingVec3, algo::kMissingVec3,
+                                     algo::kMissingVec3};  ///< camera frame C, metres
+  /// Rotated into the axes of the body frame B (p = R_BC p_C), origin still at the camera:
+  /// what the trajectory stage takes (the IK subtracts the shoulder after gap filling, so a
+  /// shoulder dropout does not remove the elbow and hand samples), metres.
+  std::array<algo::Vec3, 3> bodyAxes_m{algo::kMissingVec3, algo::kMissingVec3, algo::kMissingVec3};
+  /// Body frame B proper: relative to the shoulder marker (so [0] is 0 when present),
+  /// metres; missing when the marker or the shoulder has no 3D position.
+  std::array<algo::Vec3, 3> body_m{algo::kMissingVec3, algo::kMissingVec3, algo::kMissingVec3};
+};
+
+/// Per marker: what happened over the frames (fractions = count / frames).
+struct MarkerStageCounts {
+  std::size_t detected = 0;
+  std::size_t tracked = 0;
+  std::size_t lost = 0;
+  std::size_t noDepth = 0;    ///< located in the image but no usable depth: missing in 3D
+  std::size_t missing3d = 0;  ///< no 3D position (lost or no depth)
+};
+
+/// What the stage did, for report.json.
+struct MarkerStageSummary {
+  std::size_t frames = 0;
+  std::size_t framesWithDepth = 0;
+  double firstTime_s = 0;
+  double lastTime_s = 0;
+  double medianInterval_s = 0;  ///< of the frame timestamps
+  double maxInterval_s = 0;
+  std::array<MarkerStageCounts, 3> markers;
+  std::size_t fullFrameDetections = 0;
+  std::size_t roiDetections = 0;
+  std::size_t kltMarkerFrames = 0;
+  double trackingTime_s = 0;         ///< host time spent in detection-tracking
+  double liftingTime_s = 0;          ///< host time spent in depth lifting and the body frame
+  std::string bodyFromCameraSource;  ///< "camera.json" or "default mounting (right arm)"
+  algo::Mat3 bodyFromCamera = algo::kIdentity3;
+
+  /// Frames per second of the input over its time span (0 with fewer than two frames).
+  double measuredRate_Hz() const;
+};
+
+/// Turns frames into MarkerSamples. Feed frames in time order. Not thread-safe.
+class MarkerPipeline {
+ public:
+  /// Throws std::invalid_argument for impossible settings (see MarkerTracker) or a camera
+  /// whose intrinsics are not positive.
+  MarkerPipeline(const hal::CameraInfo& camera, const MarkerPipelineSettings& settings);
+  ~MarkerPipeline();
+
+  /// One frame. Throws std::invalid_argument when its size differs from the camera's or its
+  /// buffers are shorter than its size says.
+  MarkerSample process(const hal::Frame& frame);
+
+  const MarkerStageSummary& summary() const;
+
+ private:
+  struct State;
+  std::unique_ptr<State> state_;
+};
+
+}  // namespace armcap::daemon

@@ -1,0 +1,87 @@
+// `armcap process`: a recording -> markers -> joint angles -> the files of spec/cli.md.
+//
+// recording (hal replay) -> MarkerPipeline (detection-tracking, depth, body frame)
+//   -> runTrajectoryStage (resample 30 Hz, gap fill, zero-phase low-pass, constrained IK)
+//   -> markers.trc, angles.csv, angles.mot, report.json (+ its "tracking" section).
+#pragma once
+
+#include <armcap/daemon/marker_pipeline.h>
+#include <armcap/daemon/trajectory_pipeline.h>
+
+#include <functional>
+#include <optional>
+#include <stdexcept>
+#include <string>
+
+namespace armcap::daemon {
+
+/// A recording or a setting that cannot be processed: one line fit for stderr, naming the
+/// file (and line) or the setting.
+class ProcessError : public std::runtime_error {
+ public:
+  using std::runtime_error::runtime_error;
+};
+
+/// Subject values given on the command line or in the config; each overrides subject.json.
+struct SubjectOverrides {
+  std::optional<algo::Side> side;
+  std::optional<double> upperArm_m;
+  std::optional<double> forearm_m;
+  std::optional<double> height_m;
+  std::optional<double> mass_kg;
+  std::optional<algo::Sex> sex;
+};
+
+/// Everything `armcap process` can be told (TOML --config: see loadProcessConfig).
+struct ProcessSettings {
+  MarkerPipelineSettings markers;  ///< [markers], [tracker], [depth]
+  TrajectorySettings trajectory;   ///< [pipeline]
+  SubjectOverrides subject;        ///< [subject], then the flags
+  double maxPairGap_s = 0.02;      ///< colour/depth pairing window (recording.md)
+};
+
+/// Reads a TOML file into settings (values absent from the file keep what settings holds).
+/// Sections: [pipeline] resample_rate_hz, max_gap_s, filter_cutoff_hz, filter_order,
+/// ik_window_samples (the keys of config/armcapd.toml); [subject] side, upper_arm_length_m,
+/// forearm_length_m, height_m, mass_kg, sex (0 lengths = estimate); [markers] dictionary,
+/// shoulder_id, elbow_id, hand_id, size_m; [tracker] reanchor_every_frames, roi_upsample,
+/// roi_margin_sides, full_frame_search_every_frames, max_features, min_tracked_points,
+/// forward_backward_max_px; [depth] sampling ("plane" | "median" | "paper"), quad_scale,
+/// outlier_threshold_m. Other sections (the daemon's) are ignored, so armcapd.toml works
+/// as is; an unknown key in these sections or a bad value throws ProcessError naming it.
+void loadProcessConfig(const std::string& path, ProcessSettings& settings);
+
+/// Host time spent per step of processRecording, seconds.
+struct ProcessTimings {
+  double open_s = 0;
+  double decode_s = 0;  ///< reading and decoding the PNGs (the replay camera)
+  double tracking_s = 0;
+  double lifting_s = 0;
+  double trajectory_s = 0;  ///< resampling, gap filling, filtering, IK
+  double write_s = 0;
+  double total_s = 0;
+};
+
+struct ProcessResult {
+  MarkerPipelineSettings markerSettings;  ///< as used (side from the subject)
+  MarkerStageSummary markers;
+  TrajectoryResult trajectory;
+  ProcessTimings timings;
+};
+
+/// Progress: a stage name ("tracking", then the trajectory stage's names) and its fraction.
+using ProcessProgress = std::function<void(const std::string& stage, double fraction)>;
+
+/// Runs the whole pipeline on a recording directory and writes the outputs into outDir.
+/// Throws ProcessError for a malformed recording, impossible settings, or a recording in
+/// which the markers were never found.
+ProcessResult processRecording(const std::string& recordingDir, const std::string& outDir,
+                               const ProcessSettings& settings,
+                               const ProcessProgress& progress = {});
+
+/// The "tracking" section of report.json as JSON text (an object): input frames, measured
+/// frame rate, per marker the fractions detected / tracked / lost / no depth, gaps filled
+/// and samples left to the occlusion IK, detector counts and per-stage timings.
+std::string trackingReportJson(const ProcessResult& result);
+
+}  // namespace armcap::daemon

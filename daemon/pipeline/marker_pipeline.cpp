@@ -1,0 +1,145 @@
+// MarkerPipeline: hal::Frame -> algo views (no copy) -> tracker -> depth lifting -> body frame.
+#include <armcap/daemon/marker_pipeline.h>
+
+#include <algorithm>
+#include <chrono>
+#include <stdexcept>
+#include <string>
+
+namespace armcap::daemon {
+
+namespace {
+double secondsSince(std::chrono::steady_clock::time_point start) {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+}
+}  // namespace
+
+double MarkerStageSummary::measuredRate_Hz() const {
+  if (frames < 2 || lastTime_s <= firstTime_s) return 0;
+  return (frames - 1) / (lastTime_s - firstTime_s);
+}
+
+struct MarkerPipeline::State {
+  hal::CameraInfo camera;
+  MarkerPipelineSettings settings;
+  algo::PinholeIntrinsics intrinsics;
+  algo::MarkerTracker tracker;
+  MarkerStageSummary summary;
+  std::vector<double> intervals_s;
+
+  State(const hal::CameraInfo& c, const MarkerPipelineSettings& s)
+      : camera(c), settings(s), tracker(s.tracker) {}
+};
+
+MarkerPipeline::MarkerPipeline(const hal::CameraInfo& camera,
+                               const MarkerPipelineSettings& settings)
+    : state_(std::make_unique<State>(camera, settings)) {
+  const hal::Intrinsics& k = camera.intrinsics;
+  if (k.width <= 0 || k.height <= 0 || !(k.fx > 0) || !(k.fy > 0))
+    throw std::invalid_argument("camera intrinsics must have positive width, height, fx, fy");
+  state_->intrinsics = {k.fx, k.fy, k.cx, k.cy};
+  MarkerStageSummary& s = state_->summary;
+  if (camera.bodyFromCamera) {
+    std::copy(camera.bodyFromCamera->begin(), camera.bodyFromCamera->end(),
+              s.bodyFromCamera.begin());
+    s.bodyFromCameraSource = "camera.json";
+  } else {
+    s.bodyFromCamera = algo::defaultBodyFromCamera(settings.side);
+    s.bodyFromCameraSource = settings.side == algo::Side::Right ? "default mounting (right arm)"
+                                                                : "default mounting (left arm)";
+  }
+}
+
+MarkerPipeline::~MarkerPipeline() = default;
+
+MarkerSample MarkerPipeline::process(const hal::Frame& frame) {
+  State& st = *state_;
+  const hal::Intrinsics& k = st.camera.intrinsics;
+  if (frame.width != k.width || frame.height != k.height)
+    throw std::invalid_argument("frame " + std::to_string(frame.number) + " is " +
+                                std::to_string(frame.width) + "x" + std::to_string(frame.height) +
+                                ", the camera says " + std::to_string(k.width) + "x" +
+                                std::to_string(k.height));
+  const std::size_t pixels = static_cast<std::size_t>(frame.width) * frame.height;
+  if (frame.colorBgr.size() < 3 * pixels || (frame.hasDepth() && frame.depth.size() < pixels))
+    throw std::invalid_argument("frame " + std::to_string(frame.number) +
+                                ": image buffers are shorter than its size");
+  MarkerStageSummary& sum = st.summary;
+  if (sum.frames > 0) {
+    const double dt = frame.deviceTime_s - sum.lastTime_s;
+    st.intervals_s.push_back(dt);
+    sum.maxInterval_s = std::max(sum.maxInterval_s, dt);
+  } else {
+    sum.firstTime_s = frame.deviceTime_s;
+  }
+  sum.lastTime_s = frame.deviceTime_s;
+  ++sum.frames;
+
+  MarkerSample sample;
+  sample.time_s = frame.deviceTime_s;
+  const auto trackStart = std::chrono::steady_clock::now();
+  const algo::TrackerOutput tracked = st.tracker.process(
+      algo::ImageView{frame.width, frame.height, 3 * frame.width, frame.colorBgr.data()});
+  sum.trackingTime_s += secondsSince(trackStart);
+  sum.fullFrameDetections += tracked.stats.fullFrameDetections;
+  sum.roiDetections += tracked.stats.roiDetections;
+  sum.kltMarkerFrames += tracked.stats.kltMarkers;
+
+  const auto liftStart = std::chrono::steady_clock::now();
+  const double depthFactor = frame.depthFactor > 0 ? frame.depthFactor : st.camera.depthFactor;
+  const algo::DepthView depth{frame.width, frame.height, 2 * frame.width, frame.depth.data(),
+                              depthFactor};
+  if (frame.hasDepth()) ++sum.framesWithDepth;
+  for (int i = 0; i < algo::kMarkerCount; ++i) {
+    const algo::MarkerObservation& obs = tracked.markers[i];
+    MarkerStageCounts& counts = sum.markers[i];
+    sample.state[i] = obs.state;
+    switch (obs.state) {
+      case algo::MarkerState::Detected:
+        ++counts.detected;
+        break;
+      case algo::MarkerState::Tracked:
+        ++counts.tracked;
+        break;
+      case algo::MarkerState::Lost:
+        ++counts.lost;
+        continue;
+    }
+    sample.centre_px[i] = obs.centre;
+    if (frame.hasDepth()) {
+      const algo::LiftedMarker lifted =
+          algo::liftMarker(depth, obs.corners, st.intrinsics, st.settings.depth);
+      sample.camera_m[i] = lifted.camera_m;
+    }
+    if (algo::isMissing(sample.camera_m[i])) ++counts.noDepth;
+  }
+  sample.body_m = algo::toBodyRelativeToShoulder(sum.bodyFromCamera, sample.camera_m);
+  for (int i = 0; i < algo::kMarkerCount; ++i) {
+    sample.bodyAxes_m[i] = algo::rotate(sum.bodyFromCamera, sample.camera_m[i]);
+    if (algo::isMissing(sample.bodyAxes_m[i])) ++sum.markers[i].missing3d;
+  }
+  sum.liftingTime_s += secondsSince(liftStart);
+
+  if (!st.intervals_s.empty()) {
+    // Median of the intervals so far, cheap enough (one nth_element on a copy) only at the
+    // end; here just keep it roughly current every 256 frames.
+    if (sum.frames % 256 == 0 || sum.frames < 4) {
+      std::vector<double> copy = st.intervals_s;
+      std::nth_element(copy.begin(), copy.begin() + copy.size() / 2, copy.end());
+      sum.medianInterval_s = copy[copy.size() / 2];
+    }
+  }
+  return sample;
+}
+
+const MarkerStageSummary& MarkerPipeline::summary() const {
+  State& st = *state_;
+  if (!st.intervals_s.empty()) {
+    std::vector<double> copy = st.intervals_s;
+    std::nth_element(copy.begin(), copy.begin() + copy.size() / 2, copy.end());
+    st.summary.medianInterval_s = copy[copy.size() / 2];
+  }
+  return st.summary;
+}
+
+}  // namespace armcap::daemon

@@ -1,0 +1,176 @@
+// loadProcessConfig: the TOML settings of `armcap process` (the one place toml++ parses them).
+#include <armcap/daemon/process_pipeline.h>
+
+#include <toml++/toml.h>
+
+#include <algorithm>
+#include <cmath>
+#include <functional>
+#include <map>
+#include <optional>
+#include <sstream>
+
+namespace armcap::daemon {
+
+namespace {
+
+// One section's keys, each with the code that stores its value; unknown keys are errors.
+using Setter = std::function<void(const toml::node&, const std::string& where)>;
+
+double number(const toml::node& n, const std::string& where) {
+  if (auto v = n.value<double>()) return *v;  // integers convert too
+  throw ProcessError(where + ": expected a number");
+}
+int integer(const toml::node& n, const std::string& where) {
+  if (auto v = n.value<int64_t>()) return static_cast<int>(*v);
+  throw ProcessError(where + ": expected an integer");
+}
+std::string text(const toml::node& n, const std::string& where) {
+  if (auto v = n.value<std::string>()) return *v;
+  throw ProcessError(where + ": expected a string");
+}
+double positive(const toml::node& n, const std::string& where) {
+  const double v = number(n, where);
+  if (!(v > 0)) throw ProcessError(where + ": must be positive");
+  return v;
+}
+int atLeast(const toml::node& n, const std::string& where, int lo) {
+  const int v = integer(n, where);
+  if (v < lo) throw ProcessError(where + ": must be at least " + std::to_string(lo));
+  return v;
+}
+
+void applySection(const toml::table& root, const std::string& file, const std::string& section,
+                  const std::map<std::string, Setter>& keys) {
+  const toml::node* node = root.get(section);
+  if (node == nullptr) return;
+  const toml::table* table = node->as_table();
+  if (table == nullptr) throw ProcessError(file + ": [" + section + "] must be a table");
+  for (auto&& [key, value] : *table) {
+    const std::string name(key.str());
+    std::ostringstream where;
+    where << file << ":" << value.source().begin.line << ": [" << section << "] " << name;
+    const auto it = keys.find(name);
+    if (it == keys.end()) throw ProcessError(where.str() + ": unknown key");
+    it->second(value, where.str());
+  }
+}
+
+}  // namespace
+
+void loadProcessConfig(const std::string& path, ProcessSettings& s) {
+  toml::table root;
+  try {
+    root = toml::parse_file(path);
+  } catch (const toml::parse_error& e) {
+    std::ostringstream message;
+    message << path << ":" << e.source().begin.line << ": " << e.description();
+    throw ProcessError(message.str());
+  }
+  TrajectorySettings& t = s.trajectory;
+  std::optional<double> maxGap_s;  // needs the rate, which may come later in the table
+  applySection(
+      root, path, "pipeline",
+      {{"resample_rate_hz",
+        [&](const toml::node& n, const std::string& w) {
+          t.signal.resample.rate_Hz = positive(n, w);
+        }},
+       {"max_gap_s", [&](const toml::node& n, const std::string& w) { maxGap_s = positive(n, w); }},
+       {"filter_cutoff_hz",
+        [&](const toml::node& n, const std::string& w) {
+          t.signal.lowPass.cutoff_Hz = positive(n, w);
+        }},
+       {"filter_order", [&](const toml::node& n,
+                            const std::string& w) { t.signal.lowPass.order = atLeast(n, w, 1); }},
+       {"ik_window_samples", [&](const toml::node& n, const std::string& w) {
+          t.ik.refinementWindowSamples = atLeast(n, w, 1);
+        }}});
+  if (maxGap_s) {
+    // Gaps shorter than this are filled: in samples of the resampled rate.
+    t.signal.gapFill.maxGap_samples =
+        std::max(1, static_cast<int>(std::lround(*maxGap_s * t.signal.resample.rate_Hz)));
+  }
+  SubjectOverrides& subject = s.subject;
+  applySection(
+      root, path, "subject",
+      {{"side",
+        [&](const toml::node& n, const std::string& w) {
+          const std::string v = text(n, w);
+          if (v != "left" && v != "right")
+            throw ProcessError(w + ": expected \"left\" or \"right\"");
+          subject.side = v == "left" ? algo::Side::Left : algo::Side::Right;
+        }},
+       {"upper_arm_length_m",
+        [&](const toml::node& n, const std::string& w) { subject.upperArm_m = number(n, w); }},
+       {"forearm_length_m",
+        [&](const toml::node& n, const std::string& w) { subject.forearm_m = number(n, w); }},
+       {"height_m",
+        [&](const toml::node& n, const std::string& w) { subject.height_m = positive(n, w); }},
+       {"mass_kg",
+        [&](const toml::node& n, const std::string& w) { subject.mass_kg = positive(n, w); }},
+       {"sex", [&](const toml::node& n, const std::string& w) {
+          const std::string v = text(n, w);
+          if (v != "male" && v != "female")
+            throw ProcessError(w + ": expected \"male\" or \"female\"");
+          subject.sex = v == "male" ? algo::Sex::Male : algo::Sex::Female;
+        }}});
+  algo::TrackerParams& tracker = s.markers.tracker;
+  applySection(
+      root, path, "markers",
+      {{"dictionary", [&](const toml::node& n,
+                          const std::string& w) { tracker.markers.dictionary.name = text(n, w); }},
+       {"shoulder_id",
+        [&](const toml::node& n, const std::string& w) {
+          tracker.markers.shoulderId = atLeast(n, w, 0);
+        }},
+       {"elbow_id", [&](const toml::node& n,
+                        const std::string& w) { tracker.markers.elbowId = atLeast(n, w, 0); }},
+       {"hand_id", [&](const toml::node& n,
+                       const std::string& w) { tracker.markers.handId = atLeast(n, w, 0); }},
+       {"size_m", [&](const toml::node& n, const std::string& w) {
+          tracker.markers.markerSize_m = positive(n, w);
+        }}});
+  applySection(
+      root, path, "tracker",
+      {{"reanchor_every_frames",
+        [&](const toml::node& n, const std::string& w) {
+          tracker.reanchorEvery_frames = atLeast(n, w, 1);
+        }},
+       {"roi_upsample",
+        [&](const toml::node& n, const std::string& w) { tracker.roiUpsample = atLeast(n, w, 1); }},
+       {"roi_margin_sides",
+        [&](const toml::node& n, const std::string& w) {
+          tracker.roiMargin_sides = positive(n, w);
+        }},
+       {"full_frame_search_every_frames",
+        [&](const toml::node& n, const std::string& w) {
+          tracker.fullFrameSearchEvery_frames = atLeast(n, w, 1);
+        }},
+       {"max_features",
+        [&](const toml::node& n, const std::string& w) { tracker.maxFeatures = atLeast(n, w, 3); }},
+       {"min_tracked_points",
+        [&](const toml::node& n, const std::string& w) {
+          tracker.minTrackedPoints = atLeast(n, w, 1);
+        }},
+       {"forward_backward_max_px", [&](const toml::node& n, const std::string& w) {
+          tracker.forwardBackwardMax_px = positive(n, w);
+        }}});
+  algo::DepthLiftParams& depth = s.markers.depth;
+  applySection(root, path, "depth",
+               {{"sampling",
+                 [&](const toml::node& n, const std::string& w) {
+                   try {
+                     depth.sampling = algo::depthSamplingFromString(text(n, w).c_str());
+                   } catch (const std::invalid_argument& e) {
+                     throw ProcessError(w + ": " + e.what());
+                   }
+                 }},
+                {"quad_scale", [&](const toml::node& n,
+                                   const std::string& w) { depth.quadScale = positive(n, w); }},
+                {"outlier_threshold_m", [&](const toml::node& n, const std::string& w) {
+                   depth.outlierThreshold_m = positive(n, w);
+                 }}});
+  // Combinations checked where they are used (tracker ids distinct, dictionary known).
+}
+
+}  // namespace armcap::daemon

@@ -1,0 +1,268 @@
+// processRecording: replay -> MarkerPipeline -> trajectory stage -> files, and the tracking
+// section of report.json.
+#include <armcap/daemon/process_pipeline.h>
+
+#include <armcap/hal/camera_replay.h>
+
+#include <nlohmann/json.hpp>
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+
+namespace armcap::daemon {
+
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+double secondsSince(Clock::time_point start) {
+  return std::chrono::duration<double>(Clock::now() - start).count();
+}
+
+// subject.json of the recording, then the overrides (flags or config), into the trajectory
+// stage's SubjectInfo.
+SubjectInfo resolveSubject(const std::optional<hal::SubjectInfo>& file,
+                           const SubjectOverrides& overrides, const std::string& directory) {
+  SubjectInfo subject;
+  const std::string where = directory + "/subject.json";
+  if (file) {
+    if (file->side) {
+      if (*file->side == "right")
+        subject.side = algo::Side::Right;
+      else if (*file->side == "left")
+        subject.side = algo::Side::Left;
+      else
+        throw ProcessError(where + ": side must be \"left\" or \"right\", got \"" + *file->side +
+                           "\"");
+    }
+    if (file->upperArmLength_m) subject.upperArm_m = *file->upperArmLength_m;
+    if (file->forearmLength_m) subject.forearm_m = *file->forearmLength_m;
+    if (file->height_m) subject.body.height_m = *file->height_m, subject.bodyGiven = true;
+    if (file->mass_kg) subject.body.mass_kg = *file->mass_kg, subject.bodyGiven = true;
+    if (file->sex) {
+      if (*file->sex == "male")
+        subject.body.sex = algo::Sex::Male;
+      else if (*file->sex == "female")
+        subject.body.sex = algo::Sex::Female;
+      else
+        throw ProcessError(where + ": sex must be \"male\" or \"female\", got \"" + *file->sex +
+                           "\"");
+      subject.bodyGiven = true;
+    }
+  }
+  if (overrides.side) subject.side = *overrides.side;
+  // A length of 0 (config files) means "estimate from the data".
+  if (overrides.upperArm_m)
+    subject.upperArm_m = *overrides.upperArm_m > 0 ? *overrides.upperArm_m : algo::kNaN;
+  if (overrides.forearm_m)
+    subject.forearm_m = *overrides.forearm_m > 0 ? *overrides.forearm_m : algo::kNaN;
+  if (overrides.height_m) subject.body.height_m = *overrides.height_m, subject.bodyGiven = true;
+  if (overrides.mass_kg) subject.body.mass_kg = *overrides.mass_kg, subject.bodyGiven = true;
+  if (overrides.sex) subject.body.sex = *overrides.sex, subject.bodyGiven = true;
+  auto check = [](double value, double lo, double hi, const char* what) {
+    if (std::isnan(value)) return;
+    if (!(value >= lo && value <= hi)) {
+      std::ostringstream message;
+      message << what << " " << value << " is outside " << lo << ".." << hi;
+      throw ProcessError(message.str());
+    }
+  };
+  check(subject.upperArm_m, 0.1, 0.6, "upper-arm length (m)");
+  check(subject.forearm_m, 0.1, 0.7, "forearm length (m)");
+  check(subject.body.height_m, 0.5, 2.5, "height (m)");
+  check(subject.body.mass_kg, 10, 300, "mass (kg)");
+  return subject;
+}
+
+nlohmann::json settingsJson(const MarkerPipelineSettings& s) {
+  const algo::TrackerParams& t = s.tracker;
+  return {{"dictionary", t.markers.dictionary.name},
+          {"ids",
+           {{"shoulder", t.markers.shoulderId},
+            {"elbow", t.markers.elbowId},
+            {"hand", t.markers.handId}}},
+          {"marker_size_m", t.markers.markerSize_m},
+          {"reanchor_every_frames", t.reanchorEvery_frames},
+          {"roi_upsample", t.roiUpsample},
+          {"roi_margin_sides", t.roiMargin_sides},
+          {"full_frame_search_every_frames", t.fullFrameSearchEvery_frames},
+          {"klt_max_features", t.maxFeatures},
+          {"klt_min_tracked_points", t.minTrackedPoints},
+          {"klt_forward_backward_max_px", t.forwardBackwardMax_px},
+          {"depth_sampling", algo::toString(s.depth.sampling)},
+          {"depth_quad_scale", s.depth.quadScale},
+          {"depth_outlier_threshold_m", s.depth.outlierThreshold_m}};
+}
+
+}  // namespace
+
+ProcessResult processRecording(const std::string& recordingDir, const std::string& outDir,
+                               const ProcessSettings& settings, const ProcessProgress& progress) {
+  const auto totalStart = Clock::now();
+  ProcessResult result;
+
+  // 1. The recording, played back as fast as possible (deterministic, every frame).
+  auto stepStart = Clock::now();
+  hal::ReplayOptions replayOptions;
+  replayOptions.directory = recordingDir;
+  replayOptions.realTime = false;
+  replayOptions.maxPairGap_s = settings.maxPairGap_s;
+  hal::CameraReplay camera(replayOptions);
+  if (const hal::Status s = camera.open(); !s) throw ProcessError(s.message());
+  const SubjectInfo subject =
+      resolveSubject(camera.recording().subject, settings.subject, recordingDir);
+  if (camera.pairedFrameCount() == 0)
+    throw ProcessError(recordingDir + ": no colour frame has a depth frame within " +
+                       std::to_string(settings.maxPairGap_s) + " s (depth.txt)");
+  MarkerPipelineSettings markerSettings = settings.markers;
+  markerSettings.side = subject.side;
+  result.markerSettings = markerSettings;
+  std::optional<MarkerPipeline> markers;
+  try {
+    markers.emplace(camera.info(), markerSettings);
+  } catch (const std::invalid_argument& e) {
+    throw ProcessError(std::string("marker settings: ") + e.what());
+  }
+  if (const hal::Status s = camera.start(); !s) throw ProcessError(s.message());
+  result.timings.open_s = secondsSince(stepStart);
+
+  // 2. Detection-tracking and depth lifting, frame by frame.
+  TrajectoryInput input;
+  input.subject = subject;
+  input.source = "recording " + recordingDir;
+  const std::size_t frameCount = camera.frameCount();
+  for (std::size_t k = 0;; ++k) {
+    hal::Frame frame;
+    stepStart = Clock::now();
+    const hal::ReadStatus status = camera.read(frame, 1000);
+    result.timings.decode_s += secondsSince(stepStart);
+    if (status == hal::ReadStatus::EndOfStream) break;
+    if (status == hal::ReadStatus::Timeout) continue;
+    if (status != hal::ReadStatus::Frame) {
+      const hal::Status error = camera.lastError();
+      throw ProcessError(error.message().empty() ? recordingDir + ": replay failed"
+                                                 : error.message());
+    }
+    const MarkerSample sample = markers->process(frame);
+    input.time_s.push_back(sample.time_s);
+    input.shoulder_m.push_back(sample.bodyAxes_m[algo::kShoulder]);
+    input.elbow_m.push_back(sample.bodyAxes_m[algo::kElbow]);
+    input.hand_m.push_back(sample.bodyAxes_m[algo::kHand]);
+    if (progress && frameCount > 0) progress("tracking", double(k + 1) / frameCount);
+  }
+  camera.close();
+  result.markers = markers->summary();
+  result.timings.tracking_s = result.markers.trackingTime_s;
+  result.timings.lifting_s = result.markers.liftingTime_s;
+
+  const MarkerStageSummary& m = result.markers;
+  if (m.markers[algo::kShoulder].missing3d == m.frames)
+    throw ProcessError(recordingDir + ": the shoulder marker (id " +
+                       std::to_string(settings.markers.tracker.markers.shoulderId) +
+                       ") was never found with depth in " + std::to_string(m.frames) +
+                       " frames (check --config [markers] dictionary and ids)");
+  if (m.markers[algo::kElbow].missing3d == m.frames && m.markers[algo::kHand].missing3d == m.frames)
+    throw ProcessError(recordingDir +
+                       ": neither the elbow nor the hand marker was found with "
+                       "depth in any of the " +
+                       std::to_string(m.frames) + " frames");
+  TrackingSummary tracking;  // the trajectory stage's own summary (report.json "tracking")
+  tracking.frames = m.frames;
+  for (int i = 0; i < algo::kMarkerCount; ++i) {
+    const double n = std::max<std::size_t>(1, m.frames);
+    tracking.markers.push_back({algo::kMarkerNames[i], m.markers[i].detected / n,
+                                m.markers[i].tracked / n, m.markers[i].lost / n});
+  }
+  input.tracking = tracking;
+
+  // 3. The trajectory stage (resampling, gap filling, low-pass, constrained IK).
+  stepStart = Clock::now();
+  try {
+    result.trajectory = runTrajectoryStage(input, settings.trajectory, progress);
+  } catch (const std::invalid_argument& e) {
+    throw ProcessError(e.what());
+  }
+  result.timings.trajectory_s = secondsSince(stepStart);
+  result.trajectory.timings.insert(result.trajectory.timings.begin(),
+                                   {{"decode", result.timings.decode_s},
+                                    {"tracking", result.timings.tracking_s},
+                                    {"depth_lifting", result.timings.lifting_s}});
+
+  // 4. The files; report.json gets the detailed tracking section.
+  stepStart = Clock::now();
+  try {
+    TrajectoryOutputs outputs;
+    outputs.reportJson = false;
+    writeTrajectoryOutputs(result.trajectory, outDir, outputs);
+    result.timings.write_s = secondsSince(stepStart);
+    result.timings.total_s = secondsSince(totalStart);
+    nlohmann::json report = nlohmann::json::parse(trajectoryReportJson(result.trajectory));
+    report["tracking"] = nlohmann::json::parse(trackingReportJson(result));
+    const std::string path = (std::filesystem::path(outDir) / "report.json").string();
+    std::ofstream out(path);
+    out << report.dump(2) << "\n";
+    if (!out.flush()) throw std::runtime_error(path + ": cannot write");
+  } catch (const std::runtime_error& e) {
+    throw ProcessError(e.what());
+  }
+  result.timings.total_s = secondsSince(totalStart);
+  return result;
+}
+
+std::string trackingReportJson(const ProcessResult& r) {
+  using nlohmann::json;
+  const MarkerStageSummary& m = r.markers;
+  const TrajectoryResult& t = r.trajectory;
+  const double n = std::max<std::size_t>(1, m.frames);
+  json markers = json::object();
+  for (int i = 0; i < algo::kMarkerCount; ++i) {
+    const MarkerStageCounts& c = m.markers[i];
+    json entry = {{"detected", c.detected / n},
+                  {"tracked", c.tracked / n},
+                  {"lost", c.lost / n},
+                  {"no_depth", c.noDepth / n},
+                  {"missing_3d", c.missing3d / n}};
+    if (i < static_cast<int>(t.gapFill.size())) {
+      const algo::GapFillReport& g = t.gapFill[i];
+      std::size_t occluded = 0;
+      for (const algo::OcclusionSegment& s : g.occlusions)
+        occluded += s.lastIndex - s.firstIndex + 1;
+      entry["gaps_filled"] = g.gapsFilled;
+      entry["samples_gap_filled"] = g.samplesFilled;
+      entry["occlusion_segments"] = g.occlusions.size();
+      entry["samples_left_to_occlusion_ik"] = occluded;
+    }
+    markers[algo::kMarkerNames[i]] = entry;
+  }
+  json report = {
+      {"input_frames", m.frames},
+      {"frames_with_depth", m.framesWithDepth},
+      {"measured_rate_Hz", m.measuredRate_Hz()},
+      {"median_frame_interval_s", m.medianInterval_s},
+      {"max_frame_interval_s", m.maxInterval_s},
+      {"body_from_camera", m.bodyFromCamera},
+      {"body_from_camera_source", m.bodyFromCameraSource},
+      {"markers", markers},
+      {"detector_runs",
+       {{"full_frame", m.fullFrameDetections},
+        {"roi", m.roiDetections},
+        {"klt_marker_frames", m.kltMarkerFrames}}},
+      {"timings_s",
+       {{"open", r.timings.open_s},
+        {"decode", r.timings.decode_s},
+        {"tracking", r.timings.tracking_s},
+        {"depth_lifting", r.timings.lifting_s},
+        {"trajectory", r.timings.trajectory_s},
+        {"write", r.timings.write_s},
+        {"total", r.timings.total_s}}},
+      {"tracking_ms_per_frame", m.frames > 0 ? 1e3 * m.trackingTime_s / m.frames : 0.0},
+      {"settings", settingsJson(r.markerSettings)},
+  };
+  return report.dump();
+}
+
+}  // namespace armcap::daemon
