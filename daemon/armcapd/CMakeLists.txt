@@ -1,5 +1,11 @@
 # daemon/armcapd: the appliance daemon: the session state machine, capture and job threads
 # (daemon_core, testable without the binary) and main.cpp (init in order, tear down in reverse).
 armcap_library(daemon_core ROOT ${ARMCAP_DAEMON_INCLUDE}
-  SOURCES session_machine.cpp
-  PUBLIC daemon_storage daemon_system)
+  SOURCES session_machine.cpp capture_loop.cpp session_processing.cpp appliance.cpp
+  PUBLIC daemon_storage daemon_system daemon_jobs daemon_pipeline hal_gpio hal_replay
+  PRIVATE daemon_version)
+
+add_executable(armcapd main.cpp)
+target_link_libraries(armcapd PRIVATE daemon_core daemon_formats daemon_version CLI11::CLI11
+                                      armcap_warnings)
+install(TARGETS armcapd RUNTIME DESTINATION sbin)

@@ -1,0 +1,201 @@
+// The thin adapters between armcapd's storage and the marker and trajectory pipelines.
+#include <armcap/daemon/session_processing.h>
+
+#include <armcap/algo/depth_lifting.h>
+#include <armcap/hal/camera_sim.h>
+
+#include <unistd.h>
+
+#include <algorithm>
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+#include <stdexcept>
+
+namespace armcap::daemon {
+
+int storedMarkerState(algo::MarkerState state) {
+  switch (state) {
+    case algo::MarkerState::Detected:
+      return 1;
+    case algo::MarkerState::Tracked:
+      return 2;
+    case algo::MarkerState::Lost:
+      return 0;
+  }
+  return 0;
+}
+
+namespace {
+
+class TrackingSampler final : public FrameSampler {
+ public:
+  TrackingSampler(const hal::CameraInfo& camera, const MarkerPipelineSettings& settings,
+                  std::shared_ptr<const ProtocolScene> truthScene)
+      : pipeline_(camera, settings), truthScene_(std::move(truthScene)) {}
+
+  SampleRow sample(const hal::Frame& frame, const hal::Camera& camera) override {
+    const MarkerSample m = pipeline_.process(frame);
+    SampleRow row;
+    row.frameNumber = static_cast<int64_t>(frame.number);
+    row.deviceTime_s = frame.deviceTime_s;
+    row.hostTime_s = frame.hostMonotonic_s;
+    for (int k = 0; k < kMarkerCount; ++k) {
+      MarkerObservation& o = row.markers[k];
+      o.state = storedMarkerState(m.state[k]);
+      if (m.state[k] != algo::MarkerState::Lost) {
+        o.u_px = m.centre_px[k].u;
+        o.v_px = m.centre_px[k].v;
+      }
+      if (!algo::isMissing(m.camera_m[k]))
+        o.position_m = {m.camera_m[k].x, m.camera_m[k].y, m.camera_m[k].z};
+    }
+    if (truthScene_) {
+      if (const auto* sim = dynamic_cast<const hal::CameraSim*>(&camera)) {
+        const SimTruth truth = truthScene_->truthAt(sim->lastSceneTime_s());
+        std::array<double, 4> deg;
+        for (int j = 0; j < 4; ++j) deg[j] = algo::rad2deg(truth.theta[j]);
+        row.truthDeg = deg;
+      }
+    }
+    return row;
+  }
+
+  std::array<double, 9> bodyFromCamera() const override {
+    return pipeline_.summary().bodyFromCamera;
+  }
+
+ private:
+  MarkerPipeline pipeline_;
+  std::shared_ptr<const ProtocolScene> truthScene_;
+};
+
+// Thrown out of the stage's progress callback to stop a cancelled job between steps.
+struct Cancelled {};
+
+std::string readFile(const std::filesystem::path& path) {
+  std::ifstream in(path, std::ios::binary);
+  std::ostringstream text;
+  text << in.rdbuf();
+  return text.str();
+}
+
+}  // namespace
+
+std::unique_ptr<FrameSampler> makeTrackingSampler(const hal::CameraInfo& camera,
+                                                  const MarkerPipelineSettings& settings,
+                                                  std::shared_ptr<const ProtocolScene> truthScene) {
+  return std::make_unique<TrackingSampler>(camera, settings, std::move(truthScene));
+}
+
+TrajectoryInput trajectoryInputFromSamples(const std::vector<SampleRow>& samples,
+                                           const std::array<double, 9>& bodyFromCamera,
+                                           const SubjectInfo& subject) {
+  TrajectoryInput input;
+  input.subject = subject;
+  input.source = "armcapd session samples";
+  algo::Mat3 rotation;
+  std::copy(bodyFromCamera.begin(), bodyFromCamera.end(), rotation.begin());
+  for (const SampleRow& row : samples) {
+    if (!input.time_s.empty() && !(row.deviceTime_s > input.time_s.back())) continue;
+    std::array<algo::Vec3, 3> camera;
+    for (int k = 0; k < kMarkerCount; ++k) {
+      const Point3& p = row.markers[k].position_m;
+      camera[k] = {p.x, p.y, p.z};
+    }
+    const std::array<algo::Vec3, 3> body = algo::toBodyRelativeToShoulder(rotation, camera);
+    input.time_s.push_back(row.deviceTime_s);
+    input.shoulder_m.push_back(body[0]);
+    input.elbow_m.push_back(body[1]);
+    input.hand_m.push_back(body[2]);
+  }
+  return input;
+}
+
+SubjectInfo subjectInfoFrom(const SubjectRow& row) {
+  SubjectInfo s;
+  s.side = row.side == "left" ? algo::Side::Left : algo::Side::Right;
+  s.upperArm_m = row.upperArmLength_m > 0 ? row.upperArmLength_m : algo::kNaN;
+  s.forearm_m = row.forearmLength_m > 0 ? row.forearmLength_m : algo::kNaN;
+  s.body.height_m = row.height_m;
+  s.body.mass_kg = row.mass_kg;
+  s.body.sex = row.sex == "female" ? algo::Sex::Female : algo::Sex::Male;
+  s.bodyGiven = true;
+  return s;
+}
+
+SessionResult sessionResultFrom(const TrajectoryResult& result) {
+  static const char* const kJoints[4] = {"shoulder_flexion", "shoulder_abduction",
+                                         "shoulder_rotation", "elbow_flexion"};
+  SessionResult out;
+  const std::vector<std::array<double, 4>> angles = anglesDeg(result);
+  std::array<double, 4> lo{}, hi{};
+  std::array<bool, 4> seen{};
+  for (size_t i = 0; i < angles.size(); ++i) {
+    AngleRow row;
+    row.time_s = result.grid.time_s(i);
+    row.anglesDeg = angles[i];
+    out.angles.push_back(row);
+    for (int j = 0; j < 4; ++j) {
+      const double v = angles[i][j];
+      if (std::isnan(v)) continue;
+      lo[j] = seen[j] ? std::min(lo[j], v) : v;
+      hi[j] = seen[j] ? std::max(hi[j], v) : v;
+      seen[j] = true;
+    }
+  }
+  for (int j = 0; j < 4; ++j)
+    if (seen[j]) out.summary.push_back({kJoints[j], lo[j], hi[j], hi[j] - lo[j]});
+  out.reportJson = trajectoryReportJson(result);
+
+  // The files of cli.md, written by the stage's own writers and kept in the database.
+  namespace fs = std::filesystem;
+  const fs::path dir =
+      fs::temp_directory_path() / ("armcapd-result-" + std::to_string(::getpid()) + "-" +
+                                   std::to_string(reinterpret_cast<uintptr_t>(&out)));
+  writeTrajectoryOutputs(result, dir.string());
+  for (const char* name : {"angles.csv", "angles.mot", "markers.trc", "report.json"})
+    if (fs::exists(dir / name)) out.files.emplace_back(name, readFile(dir / name));
+  std::error_code ignored;
+  fs::remove_all(dir, ignored);
+  return out;
+}
+
+JobProcessor makeSessionProcessor(std::string databasePath, TrajectorySettings settings) {
+  return [databasePath, settings](const SessionInfo& session, const std::vector<SampleRow>& samples,
+                                  const std::atomic<bool>& cancel) {
+    JobOutcome outcome;
+    SubjectInfo subject;
+    {
+      Storage storage(databasePath);
+      if (session.subjectId > 0)
+        if (auto row = storage.subject(session.subjectId)) subject = subjectInfoFrom(*row);
+    }
+    const std::array<double, 9> rotation = session.bodyFromCamera
+                                               ? *session.bodyFromCamera
+                                               : algo::defaultBodyFromCamera(subject.side);
+    const TrajectoryInput input = trajectoryInputFromSamples(samples, rotation, subject);
+    if (input.time_s.size() < 2) {
+      outcome.error = "session " + std::to_string(session.id) + " has " +
+                      std::to_string(input.time_s.size()) + " usable samples; nothing to process";
+      return outcome;
+    }
+    try {
+      const TrajectoryResult result =
+          runTrajectoryStage(input, settings, [&](const std::string&, double) {
+            if (cancel) throw Cancelled{};
+          });
+      if (cancel) return outcome;
+      outcome.result = sessionResultFrom(result);
+      outcome.succeeded = true;
+    } catch (const Cancelled&) {
+      outcome.error = "cancelled";
+    } catch (const std::exception& e) {
+      outcome.error = e.what();
+    }
+    return outcome;
+  };
+}
+
+}  // namespace armcap::daemon

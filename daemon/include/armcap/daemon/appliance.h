@@ -1,0 +1,71 @@
+// armcapd as an object: the loop, the threads and the session state machine, wired together.
+#pragma once
+
+#include <armcap/daemon/config.h>
+#include <armcap/daemon/event_loop.h>
+#include <armcap/daemon/session_machine.h>
+
+#include <array>
+#include <cstdint>
+#include <functional>
+#include <memory>
+#include <string>
+
+namespace armcap::daemon {
+
+/// What GET /api/v1/status shows; a copy, consistent at one instant of the loop.
+struct StatusSnapshot {
+  std::string state = "idle";  ///< boxStateName(): "idle" | "recording" | "processing" | "fault"
+  std::string fault;           ///< why, in fault
+  std::array<bool, 4> leds{};  ///< ready, recording, processing, fault (hal::Led order)
+  int queue = 0;               ///< jobs queued or running
+  std::string version;
+  double uptime_s = 0;
+  bool cameraOk = false;
+  std::string camera;  ///< backend and device, or why it is missing
+  bool storageOk = true;
+  std::string storageError;  ///< last database error, "" when fine
+  int64_t sessionId = 0;     ///< the recording session, 0 when not recording
+  double sessionElapsed_s = 0;
+  uint64_t framesCaptured = 0;  ///< since start, all sessions
+  uint64_t samplesDropped = 0;  ///< writer queue full (should stay 0)
+};
+
+/// The answer to a start/stop request (REST: 200/201 with the id, or 409 with the reason).
+struct SessionReply {
+  bool accepted = false;
+  std::string reason;  ///< when refused
+  int64_t sessionId = 0;
+};
+
+/// The daemon. Init in order in run(), tear down in reverse (house style, after chrony).
+///
+/// Threads: construct and run() on the main thread, which becomes the event loop; status()
+/// and the request functions from any thread (the REST API later): they post to the loop.
+class Appliance {
+ public:
+  /// configPath is re-read on SIGHUP ("" = keep the given config).
+  Appliance(DaemonConfig config, std::string configPath);
+  ~Appliance();
+  Appliance(const Appliance&) = delete;
+  Appliance& operator=(const Appliance&) = delete;
+
+  /// Runs until SIGTERM/SIGINT (or requestShutdown); returns the exit code.
+  int run();
+
+  StatusSnapshot status() const;
+  /// POST /api/v1/sessions/start and /stop: reply runs on the loop thread.
+  void requestStart(std::function<void(const SessionReply&)> reply);
+  void requestStop(std::function<void(const SessionReply&)> reply);
+  /// Queues a stored session for processing now (POST .../process); reply on the loop.
+  void requestProcess(int64_t sessionId, std::function<void(const SessionReply&)> reply);
+  /// Posts fn to the event loop (REST handlers use this instead of touching state).
+  void post(std::function<void()> fn);
+  void requestShutdown();
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+}  // namespace armcap::daemon

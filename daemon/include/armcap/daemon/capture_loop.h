@@ -1,0 +1,125 @@
+// The capture thread: owns the camera, reconnects it, and turns session frames into samples.
+#pragma once
+
+#include <armcap/daemon/sample_writer.h>
+#include <armcap/daemon/storage.h>
+#include <armcap/hal/camera.h>
+#include <armcap/hal/result.h>
+
+#include <array>
+#include <atomic>
+#include <condition_variable>
+#include <cstdint>
+#include <functional>
+#include <memory>
+#include <mutex>
+#include <optional>
+#include <string>
+#include <thread>
+
+namespace armcap::daemon {
+
+/// Per-frame work of one session: the marker tracker (and, on the simulator, the ground
+/// truth). A new one is made for every session, so tracking state never crosses sessions.
+/// Runs on the capture thread.
+class FrameSampler {
+ public:
+  virtual ~FrameSampler() = default;
+  /// One frame -> one stored sample. camera is the one that produced the frame.
+  virtual SampleRow sample(const hal::Frame& frame, const hal::Camera& camera) = 0;
+  /// The rotation p_B = R_BC p_C the tracker uses (camera.json or the default mounting).
+  virtual std::array<double, 9> bodyFromCamera() const = 0;
+};
+
+using CameraMaker = std::function<hal::Result<std::unique_ptr<hal::Camera>>()>;
+using SamplerMaker = std::function<std::unique_ptr<FrameSampler>(const hal::CameraInfo&)>;
+
+struct CaptureSettings {
+  double reconnectInterval_s = 3.0;  ///< [camera] reconnect_interval_s
+  double stallTimeout_s = 2.0;       ///< [camera] stall_timeout_s
+  int readTimeout_ms = 100;          ///< one read(): bounds how late a request is seen
+};
+
+/// Called on the capture thread; the daemon posts them to its event loop.
+struct CaptureCallbacks {
+  std::function<void(const hal::CameraInfo&)> cameraUp;
+  std::function<void(const std::string& reason)> cameraDown;
+  /// The first frame of a session reached the sampler (with its body-from-camera rotation).
+  std::function<void(int64_t sessionId, const std::array<double, 9>& bodyFromCamera)>
+      sessionStarted;
+  /// Writing the session's images failed ([session] keep_recording); capture goes on.
+  std::function<void(int64_t sessionId, const std::string& error)> recordingFailed;
+};
+
+/// Counters for status, logs and bench_daemon.
+struct CaptureStats {
+  uint64_t framesRead = 0;        ///< every frame the camera delivered
+  uint64_t sessionFrames = 0;     ///< frames turned into samples
+  uint64_t cameraNumberGaps = 0;  ///< frames the camera numbered but never delivered
+  uint64_t samplesRefused = 0;    ///< the writer queue was full: samples lost
+  double processTotal_s = 0;      ///< host time in the sampler (tracker), all frames
+  double processMax_s = 0;
+  double cpuTotal_s = 0;  ///< capture thread CPU time while sampling
+  uint64_t reconnects = 0;
+};
+
+/// Threads: start/stop/beginSession/endSession/stats/healthy from the event loop; the rest
+/// runs on the capture thread it owns.
+class CaptureLoop {
+ public:
+  CaptureLoop(CameraMaker makeCamera, SamplerMaker makeSampler, SampleWriter& writer,
+              CaptureSettings settings, CaptureCallbacks callbacks);
+  ~CaptureLoop();  ///< stop()s
+  CaptureLoop(const CaptureLoop&) = delete;
+  CaptureLoop& operator=(const CaptureLoop&) = delete;
+
+  void start();
+  /// Ends any session, closes the camera and joins the thread.
+  void stop();
+
+  /// From the next frame on, samples go to sessionId. recordingDir non-empty also writes
+  /// the RGB-D images there as a recording (recording.md).
+  void beginSession(int64_t sessionId, const std::string& recordingDir = "");
+  /// No sample of the session is pushed after this returns (waits for the capture thread,
+  /// at most about one read timeout plus one frame). Returns the session's frame count.
+  uint64_t endSession();
+
+  bool cameraStreaming() const { return streaming_.load(); }
+  /// The capture thread went round its loop within the last few seconds.
+  bool healthy(double now_s) const;
+  CaptureStats stats() const;
+
+ private:
+  void run();
+  void applyRequests();
+  void lose(const std::string& reason);
+
+  CameraMaker makeCamera_;
+  SamplerMaker makeSampler_;
+  SampleWriter& writer_;
+  CaptureSettings settings_;
+  CaptureCallbacks callbacks_;
+
+  std::unique_ptr<hal::Camera> camera_;
+  std::unique_ptr<FrameSampler> sampler_;
+  struct Recording;
+  std::unique_ptr<Recording> recording_;
+
+  mutable std::mutex mutex_;
+  std::condition_variable acknowledged_;
+  int64_t requestedSession_ = 0;  // 0 = none
+  std::string requestedRecordingDir_;
+  uint64_t requestGeneration_ = 0;
+  uint64_t appliedGeneration_ = 0;
+  int64_t activeSession_ = 0;  // capture thread's view
+  uint64_t activeSessionFrames_ = 0;
+  uint64_t lastSessionFrames_ = 0;
+  CaptureStats stats_;
+
+  std::atomic<bool> stopping_{false};
+  std::atomic<bool> streaming_{false};
+  std::atomic<double> heartbeat_s_{0};
+  std::thread thread_;
+};
+
+}  // namespace armcap::daemon
