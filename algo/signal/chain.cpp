@@ -1,6 +1,7 @@
 // The paper II.B marker chain in order: resample to 30 Hz, fill short gaps, low-pass.
 #include <armcap/algo/signal.h>
 
+#include <algorithm>
 #include <stdexcept>
 #include <string>
 
@@ -30,8 +31,12 @@ ConditionedMarkers conditionMarkers(const std::vector<double>& times_s,
     lowPass =
         designButterworthLowPass(params.lowPass.order, params.lowPass.cutoff_Hz, out.grid.rate_Hz);
   }
+  // Nothing is invented across a gap longer than the gap-fill limit, by either stage.
+  ResampleParams resampleParams = params.resample;
+  resampleParams.maxInterval_periods = std::min(resampleParams.maxInterval_periods,
+                                                static_cast<double>(params.gapFill.maxGap_samples));
   for (const std::vector<Vec3>& series : markers) {
-    std::vector<Vec3> resampled = resample(times_s, series, out.grid, params.resample);
+    std::vector<Vec3> resampled = resample(times_s, series, out.grid, resampleParams);
     out.gapFill.push_back(fillGaps(gridTimes, resampled, params.gapFill));
     FilterReport filterReport;
     if (params.filterEnabled && out.grid.count > 0) filterReport = filtfilt(lowPass, resampled);

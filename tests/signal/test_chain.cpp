@@ -63,6 +63,30 @@ TEST(SignalChain, ThreeMarkersShareOneGridAndGapsAreHandled) {
   }
 }
 
+TEST(SignalChain, LowerGapFillLimitAlsoLimitsLinearBridging) {
+  // Dropped frames: 0.1 s without input (3 output periods) on a ramp. Default limits (5)
+  // bridge it linearly; with a gap-fill limit of 2, neither stage may invent it.
+  std::vector<double> times;
+  std::vector<std::vector<Vec3>> markers(1);
+  for (int i = 0; i < 60; ++i) {
+    if (i > 20 && i < 23) continue;  // frames 21 and 22 dropped: 20 -> 23 is 0.1 s
+    times.push_back(i / 30.0);
+    markers[0].push_back({i / 30.0, 0.0, 0.0});
+  }
+  SignalChainParams params;
+  params.filterEnabled = false;
+  ConditionedMarkers out = conditionMarkers(times, markers, params);
+  EXPECT_NEAR(out.markers[0][21].x, 21 / 30.0, 1e-9);
+  EXPECT_TRUE(out.gapFill[0].occlusions.empty());
+  params.gapFill.maxGap_samples = 2;
+  out = conditionMarkers(times, markers, params);
+  EXPECT_TRUE(isMissing(out.markers[0][21]));
+  EXPECT_TRUE(isMissing(out.markers[0][22]));
+  ASSERT_EQ(out.gapFill[0].occlusions.size(), 1u);
+  EXPECT_EQ(out.gapFill[0].occlusions[0].firstIndex, 21u);
+  EXPECT_EQ(out.gapFill[0].occlusions[0].lastIndex, 22u);
+}
+
 TEST(SignalChain, MismatchedSizesThrow) {
   std::vector<std::vector<Vec3>> markers(1, std::vector<Vec3>(3));
   EXPECT_THROW(conditionMarkers({0.0, 0.1}, markers), std::invalid_argument);
