@@ -74,7 +74,10 @@ struct RecordingWriter::Impl {
     const std::string relative = index.folder + "/" + stamp + ".png";
     const std::string path = (root / relative).string();
     try {
-      if (!cv::imwrite(path, image, {cv::IMWRITE_PNG_COMPRESSION, options.pngCompression}))
+      std::vector<int> params;
+      if (options.pngCompression >= 0)
+        params = {cv::IMWRITE_PNG_COMPRESSION, options.pngCompression};
+      if (!cv::imwrite(path, image, params))
         return {ErrorCode::IoError, path + ": could not be written"};
     } catch (const cv::Exception& e) {
       return {ErrorCode::IoError, path + ": could not be written (" + e.err + ")"};
@@ -103,8 +106,8 @@ RecordingWriter& RecordingWriter::operator=(RecordingWriter&& other) noexcept {
 Status RecordingWriter::open(const std::string& directory, const CameraInfo& camera,
                              const RecordingWriterOptions& options) {
   if (isOpen()) return {ErrorCode::InvalidState, "recording writer is already open"};
-  if (options.pngCompression < 0 || options.pngCompression > 9)
-    return {ErrorCode::InvalidArgument, "pngCompression must be 0-9"};
+  if (options.pngCompression < -1 || options.pngCompression > 9)
+    return {ErrorCode::InvalidArgument, "pngCompression must be 0-9, or -1 for the fast default"};
   if (camera.intrinsics.width <= 0 || camera.intrinsics.height <= 0 || camera.depthFactor <= 0)
     return {ErrorCode::InvalidArgument, "camera info has no image size or depth factor"};
 

@@ -5,6 +5,7 @@
 #include <armcap/hal/camera_replay.h>
 #include <armcap/hal/recording.h>
 
+#include <time.h>
 #include <unistd.h>
 
 #include <algorithm>
@@ -47,6 +48,13 @@ Frame makeFrame(int i, std::mt19937& rng) {
 
 double now_s() { return monotonicNow_s(); }
 
+// CPU time of this thread: the machine is shared, so wall time alone says little.
+double cpu_s() {
+  timespec ts{};
+  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
+  return ts.tv_sec + 1e-9 * ts.tv_nsec;
+}
+
 double median(std::vector<double> v) {
   std::sort(v.begin(), v.end());
   return v[v.size() / 2];
@@ -66,11 +74,13 @@ int main(int argc, char** argv) {
   camera.intrinsics = {640, 480, 525, 525, 319.5, 239.5};
   camera.depthFactor = 1000;
 
-  std::printf("bench_replay: %d frames of 640x480 colour + 16-bit depth, one thread\n\n", frames);
-  std::printf("%-34s %10s %12s %12s\n", "stage", "frames/s", "ms/frame", "MB/frame");
+  std::printf("bench_replay: %d frames of 640x480 colour + 16-bit depth, one thread\n", frames);
+  std::printf("(CPU ms is this thread's CPU time; wall time depends on the machine's load)\n\n");
+  std::printf("%-40s %10s %10s %10s %10s\n", "stage", "CPU ms/fr", "wall ms/fr", "CPU fps",
+              "MB/frame");
   std::string replayDir;
-  for (int level : {1, 3, 6}) {
-    const std::string dir = (root / ("level" + std::to_string(level))).string();
+  for (int level : {-1, 1, 3}) {
+    const std::string dir = (root / ("level" + std::to_string(level + 1))).string();
     RecordingWriter writer;
     RecordingWriterOptions options;
     options.pngCompression = level;
@@ -78,7 +88,7 @@ int main(int argc, char** argv) {
       std::fprintf(stderr, "error: %s\n", s.message().c_str());
       return 1;
     }
-    const double start = now_s();
+    const double wall0 = now_s(), cpu0 = cpu_s();
     for (int i = 0; i < frames; ++i) {
       Frame f = source[i % source.size()];
       f.deviceTime_s = 1000.0 + i / 30.0;
@@ -88,19 +98,22 @@ int main(int argc, char** argv) {
       }
     }
     writer.close();
-    const double elapsed = now_s() - start;
+    const double cpu = (cpu_s() - cpu0) / frames, wall = (now_s() - wall0) / frames;
     std::uintmax_t bytes = 0;
     for (const auto& e : std::filesystem::recursive_directory_iterator(dir))
       if (e.is_regular_file()) bytes += e.file_size();
     char label[64];
-    std::snprintf(label, sizeof label, "write (recorder), png level %d", level);
-    std::printf("%-34s %10.1f %12.2f %12.3f\n", label, frames / elapsed, 1000 * elapsed / frames,
+    if (level < 0)
+      std::snprintf(label, sizeof label, "write (recorder), default fast PNG");
+    else
+      std::snprintf(label, sizeof label, "write (recorder), PNG level %d", level);
+    std::printf("%-40s %10.2f %10.2f %10.1f %10.3f\n", label, 1000 * cpu, 1000 * wall, 1 / cpu,
                 bytes / 1e6 / frames);
-    if (level == 1) replayDir = dir;
+    if (level < 0) replayDir = dir;
   }
 
-  // Replay as fast as possible, the level-1 recording (what the recorder writes by default).
-  std::vector<double> passes;
+  // Replay as fast as possible the recording the recorder writes by default.
+  std::vector<double> cpuPasses, wallPasses;
   for (int pass = 0; pass < 3; ++pass) {
     CameraReplay replay({replayDir});
     if (Status s = replay.open(); !s) {
@@ -110,25 +123,26 @@ int main(int argc, char** argv) {
     replay.start();
     Frame frame;
     int read = 0;
-    const double start = now_s();
+    const double wall0 = now_s(), cpu0 = cpu_s();
     while (replay.read(frame, 0) == ReadStatus::Frame) ++read;
-    passes.push_back((now_s() - start) / read);
+    cpuPasses.push_back((cpu_s() - cpu0) / read);
+    wallPasses.push_back((now_s() - wall0) / read);
     if (read != frames) {
       std::fprintf(stderr, "error: replayed %d of %d frames: %s\n", read, frames,
                    replay.lastError().message().c_str());
       return 1;
     }
   }
-  const double perFrame_s = median(passes);
-  std::printf("%-34s %10.1f %12.2f %12s\n", "replay (read + decode), median of 3", 1 / perFrame_s,
-              1000 * perFrame_s, "-");
+  const double cpu = median(cpuPasses), wall = median(wallPasses);
+  std::printf("%-40s %10.2f %10.2f %10.1f %10s\n", "replay (read + decode), median of 3",
+              1000 * cpu, 1000 * wall, 1 / cpu, "-");
 
   // Opening alone: index files, camera.json, a stat() per listed file, pairing.
-  const double openStart = now_s();
+  const double wall0 = now_s(), cpu0 = cpu_s();
   CameraReplay replay({replayDir});
   replay.open();
-  std::printf("%-34s %10s %12.2f %12s\n", "open() of the recording", "-",
-              1000 * (now_s() - openStart), "(ms total)");
+  std::printf("%-40s %10.2f %10.2f %10s %10s\n", "open() of the whole recording (ms total)",
+              1000 * (cpu_s() - cpu0), 1000 * (now_s() - wall0), "-", "-");
   std::filesystem::remove_all(root);
   return 0;
 }

@@ -82,8 +82,10 @@ std::vector<FramePair> associateFrames(const std::vector<double>& color_s,
 
 /// How RecordingWriter encodes images.
 struct RecordingWriterOptions {
-  int pngCompression = 1;  ///< zlib level 0-9: 1 is several times faster than OpenCV's
-                           ///< default 3 for ~10% larger files, which matters at 30 Hz
+  /// zlib level 0-9, or -1 for OpenCV's speed-tuned default (level 1 with only the SUB
+  /// filter and run-length strategy): the fastest, which matters at 30 Hz; an explicit
+  /// level makes libpng try every filter per row (see bench_replay for the numbers).
+  int pngCompression = -1;
 };
 
 /// Writes a recording directory frame by frame. After every frame the index line is
