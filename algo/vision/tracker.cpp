@@ -147,10 +147,25 @@ struct MarkerTracker::Impl {
     std::vector<float> err;
     const cv::Size window(params.kltWindow_px, params.kltWindow_px);
     const cv::TermCriteria criteria(cv::TermCriteria::COUNT | cv::TermCriteria::EPS, 20, 0.03);
-    cv::calcOpticalFlowPyrLK(prevGray, gray, m.features, next, statusForward, err, window,
+    // LK on a crop around the marker only: calcOpticalFlowPyrLK builds the pyramids of both
+    // images it is given, which on whole 640x480 frames cost several times the tracking.
+    const double reach =
+        std::max(2.0 * quadSide(m.quad), double(params.kltWindow_px << params.kltPyramidLevels)) +
+        std::hypot(m.velocity_px.u, m.velocity_px.v);
+    cv::Rect2d span = cv::boundingRect(m.features);
+    cv::Rect crop(cvFloor(span.x - reach), cvFloor(span.y - reach),
+                  cvCeil(span.width + 2 * reach) + 1, cvCeil(span.height + 2 * reach) + 1);
+    crop &= cv::Rect(0, 0, width, height);
+    if (crop.width < params.kltWindow_px || crop.height < params.kltWindow_px) return false;
+    const cv::Point2f origin(static_cast<float>(crop.x), static_cast<float>(crop.y));
+    std::vector<cv::Point2f> start(m.features);
+    for (cv::Point2f& p : start) p -= origin;
+    cv::calcOpticalFlowPyrLK(prevGray(crop), gray(crop), start, next, statusForward, err, window,
                              params.kltPyramidLevels, criteria);
-    cv::calcOpticalFlowPyrLK(gray, prevGray, next, back, statusBackward, err, window,
+    cv::calcOpticalFlowPyrLK(gray(crop), prevGray(crop), next, back, statusBackward, err, window,
                              params.kltPyramidLevels, criteria);
+    for (cv::Point2f& p : next) p += origin;
+    for (cv::Point2f& p : back) p += origin;
     std::vector<cv::Point2f> from, to;
     for (size_t i = 0; i < next.size(); ++i) {
       if (!statusForward[i] || !statusBackward[i]) continue;

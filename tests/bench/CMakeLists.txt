@@ -14,3 +14,7 @@ armcap_bench(bench_sim SOURCES bench_sim.cpp LIBS daemon_pipeline hal_replay ope
 
 # signal: resample + gap fill + filtfilt on 10 s .. 1 h sessions; TRC/CSV read and write
 armcap_bench(bench_signal SOURCES bench_signal.cpp LIBS algo_signal daemon_formats)
+
+# vision: tracker per-frame cost and rates vs whole-frame detectMarkers (synthetic or a recording)
+armcap_bench(bench_tracker SOURCES bench_tracker.cpp LIBS vision_synthetic_scene algo_vision
+             opencv_core opencv_imgcodecs)
