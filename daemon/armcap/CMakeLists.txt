@@ -24,4 +24,6 @@ target_link_libraries(armcap PRIVATE daemon_pipeline)
 # cmd_markers: the printable A4 marker sheet (the one file using the aruco drawing API).
 target_sources(armcap PRIVATE cmd_markers.cpp)
 target_link_libraries(armcap PRIVATE opencv_core opencv_imgproc opencv_imgcodecs opencv_aruco)
+# cmd_process: recording -> markers -> angles (daemon_pipeline: marker and trajectory stages).
+target_sources(armcap PRIVATE cmd_process.cpp)
 install(TARGETS armcap RUNTIME DESTINATION bin)

@@ -18,6 +18,7 @@ struct Command {
 
 // One line per subcommand; each is implemented in cmd_<name>.cpp.
 const std::vector<Command> kCommands = {
+    {"process", armcap::cli::runProcess, "recording -> markers -> joint angles (the whole pipeline)"},
     {"ik", armcap::cli::runIk, "constrained IK on marker trajectories from a TRC file"},
     {"eval", armcap::cli::runEval, "compare two joint-angle files (RMS, NRMS, r)"},
     {"cameras", armcap::cli::runCameras, "list and check the depth cameras this box sees"},

@@ -18,3 +18,6 @@ endif()
 # ik: the trajectory stage joins the signal chain, the IK and the file formats.
 target_link_libraries(daemon_pipeline PUBLIC algo_ik algo_signal daemon_formats
                       PRIVATE daemon_version nlohmann_json::nlohmann_json)
+# vision: camera frames -> tracker -> body-frame markers, and `armcap process` end to end.
+target_sources(daemon_pipeline PRIVATE marker_pipeline.cpp process_pipeline.cpp process_config.cpp)
+target_link_libraries(daemon_pipeline PUBLIC algo_vision PRIVATE tomlplusplus::tomlplusplus)
