@@ -490,3 +490,68 @@ TEST(ReplayCallback, BrokenImageEndsWithAnErrorEvent) {
 
 }  // namespace
 }  // namespace armcap::hal
+
+namespace armcap::hal {
+namespace {
+
+// Garbled recordings (random bytes flipped, cut short, lines duplicated) never crash or
+// throw: open() and read() end with a one-line Status, or the recording still reads.
+TEST(ReplayRobustness, MutatedIndexAndCameraFilesGiveOneLineErrors) {
+  TempDir good;
+  regular(6, 0.033).write(good);
+  std::mt19937 rng(2026);
+  const char* files[] = {"rgb.txt", "depth.txt", "camera.json"};
+  int failures = 0, successes = 0;
+  for (int trial = 0; trial < 120; ++trial) {
+    TempDir dir;
+    fs::copy(good.path(), dir.path(), fs::copy_options::recursive);
+    const std::string name = files[trial % 3];
+    std::string text = test::readText(dir / name);
+    switch (rng() % 4) {
+      case 0:  // flip a few bytes
+        for (int k = 0; k < 3; ++k) text[rng() % text.size()] = static_cast<char>(rng() & 0xff);
+        break;
+      case 1:  // cut short
+        text.resize(rng() % text.size());
+        break;
+      case 2: {  // duplicate a line
+        const std::size_t at = text.find('\n', rng() % text.size());
+        const std::size_t begin = text.rfind('\n', at == std::string::npos ? text.size() : at - 1);
+        if (at != std::string::npos) text.insert(at + 1, text.substr(begin + 1, at - begin));
+        break;
+      }
+      default:  // insert a digit
+        text.insert(rng() % text.size(), 1, static_cast<char>('0' + rng() % 10));
+        break;
+    }
+    writeText(dir / name, text);
+    CameraReplay replay({dir.str()});
+    Status status;
+    try {
+      status = replay.open();
+      if (status) {
+        replay.start();
+        Frame frame;
+        ReadStatus r;
+        while ((r = replay.read(frame, 0)) == ReadStatus::Frame) {
+        }
+        if (r == ReadStatus::Error) status = replay.lastError();
+      }
+    } catch (const std::exception& e) {
+      ADD_FAILURE() << "exception on trial " << trial << " (" << name << "): " << e.what();
+      continue;
+    }
+    if (status) {
+      ++successes;
+    } else {
+      ++failures;
+      EXPECT_EQ(status.message().find('\n'), std::string::npos) << status.message();
+      EXPECT_FALSE(status.message().empty());
+    }
+  }
+  EXPECT_GT(failures, 20);  // most mutations are caught...
+  EXPECT_GT(successes, 2);  // ...and some are harmless (a changed digit in a timestamp)
+}
+
+}  // namespace
+}  // namespace armcap::hal
