@@ -72,11 +72,9 @@ struct CameraOpenNI2::Impl : public openni::OpenNI::DeviceDisconnectedListener {
   std::atomic<bool> lost{false};
   bool listening = false;
 
-  // Pairing state (read()): the newest depth frame and a colour frame waiting for its depth.
+  // Pairing state (read()): the newest depth frame.
   std::vector<uint16_t> latestDepth;
   double latestDepthTime_s = -1;
-  bool havePendingColor = false;
-  Frame pendingColor;
   uint64_t delivered = 0;
   int colorFramesRead = 0;
 
@@ -124,7 +122,7 @@ struct CameraOpenNI2::Impl : public openni::OpenNI::DeviceDisconnectedListener {
   Status openStreams(bool isFile);
   bool fillColor(const openni::VideoFrameRef& ref, Frame& out);
   void storeDepth(const openni::VideoFrameRef& ref);
-  bool pairPending(Frame& out, bool force);
+  ReadStatus attachDepth(Frame& frame);
 };
 
 Status CameraOpenNI2::Impl::openDevice() {
@@ -188,11 +186,14 @@ Status CameraOpenNI2::Impl::openFile(const std::string& path) {
   info.serial = path;
   info.device = "OpenNI2 recording";
   diagnostics.isFile = true;
-  // Manual speed: one frame per read, deterministic (speed 0 drops frames); no repeat, so
-  // the end of the file is the end of the stream.
+  // Manual speed: one frame per read, deterministic (speed 0 drops frames). Repeat stays
+  // ON and read() ends the stream itself after the file's colour frame count: with repeat
+  // off, OniFile's player thread spins at the end of the file walking its stream list
+  // without a lock, and destroying the streams then crashed (1 run in 5 of the replay
+  // test); with repeat on it parks waiting for the next manual trigger, which never comes.
   openni::PlaybackControl* playback = device.getPlaybackControl();
   if (playback == nullptr || playback->setSpeed(-1) != openni::STATUS_OK ||
-      playback->setRepeatEnabled(false) != openni::STATUS_OK)
+      playback->setRepeatEnabled(true) != openni::STATUS_OK)
     return {ErrorCode::IoError,
             "cannot set manual playback on " + path + ": " + openni::OpenNI::getExtendedError()};
   return Status::ok();
@@ -310,22 +311,50 @@ void CameraOpenNI2::Impl::storeDepth(const openni::VideoFrameRef& ref) {
   latestDepthTime_s = 1e-6 * static_cast<double>(ref.getTimestamp());
 }
 
-// Delivers the pending colour frame with the latest depth when they are close enough in
-// time, or without depth when force is set (its depth can no longer come).
-bool CameraOpenNI2::Impl::pairPending(Frame& out, bool force) {
-  if (!havePendingColor) return false;
+// Pairs a colour frame with the depth frame nearest in time within maxPairGap_s. Frame
+// sync delivers the two together, but under load (or without sync, or in a file) the depth
+// can trail its colour: then the depth stream alone is waited on for up to depthWait_s,
+// until a depth frame at or after the colour's time minus the gap has come.
+ReadStatus CameraOpenNI2::Impl::attachDepth(Frame& frame) {
+  openni::VideoStream* depthOnly[] = {&depth};
+  openni::VideoStream* colorOnly[] = {&color};
+  for (;;) {
+    const double colorTime_s = frame.deviceTime_s;
+    const double waitUntil_s = monotonicNow_s() + config.depthWait_s;
+    while (latestDepthTime_s < colorTime_s - config.maxPairGap_s) {
+      const int remaining_ms = static_cast<int>(1e3 * (waitUntil_s - monotonicNow_s()));
+      if (remaining_ms <= 0) break;
+      int ready = -1;
+      const openni::Status waited =
+          openni::OpenNI::waitForAnyStream(depthOnly, 1, &ready, remaining_ms);
+      if (lost) return ReadStatus::DeviceLost;
+      if (waited != openni::STATUS_OK) break;
+      openni::VideoFrameRef ref;
+      if (depth.readFrame(&ref) != openni::STATUS_OK) return ReadStatus::DeviceLost;
+      storeDepth(ref);
+    }
+    const bool depthIsPast = latestDepthTime_s > colorTime_s + config.maxPairGap_s;
+    // Live, a reader slower than the device finds its colour frame's depth already
+    // replaced by a newer one: a newer colour frame is then waiting too, and the fresh
+    // pair is worth more than a stale colour frame without depth. (Files never skip.)
+    int ready = -1;
+    if (depthIsPast && !diagnostics.isFile &&
+        openni::OpenNI::waitForAnyStream(colorOnly, 1, &ready, 0) == openni::STATUS_OK) {
+      openni::VideoFrameRef ref;
+      if (color.readFrame(&ref) != openni::STATUS_OK) return ReadStatus::DeviceLost;
+      if (fillColor(ref, frame)) continue;
+    }
+    break;
+  }
   const bool close = latestDepthTime_s >= 0 &&
-                     std::abs(latestDepthTime_s - pendingColor.deviceTime_s) <= config.maxPairGap_s;
-  const bool depthIsPast = latestDepthTime_s > pendingColor.deviceTime_s + config.maxPairGap_s;
-  if (!close && !depthIsPast && !force) return false;
-  std::swap(out, pendingColor);
-  if (close && static_cast<int>(latestDepth.size()) == out.width * out.height)
-    out.depth = latestDepth;
+                     std::abs(latestDepthTime_s - frame.deviceTime_s) <= config.maxPairGap_s &&
+                     static_cast<int>(latestDepth.size()) == frame.width * frame.height;
+  if (close)
+    frame.depth = latestDepth;
   else
-    out.depth.clear();
-  out.number = delivered++;
-  havePendingColor = false;
-  return true;
+    frame.depth.clear();
+  frame.number = delivered++;
+  return ReadStatus::Frame;
 }
 
 CameraOpenNI2::CameraOpenNI2(CameraOpenNI2Config config)
@@ -369,7 +398,6 @@ Status CameraOpenNI2::start() {
   }
   m.latestDepth.clear();
   m.latestDepthTime_s = -1;
-  m.havePendingColor = false;
   m.delivered = 0;
   m.state = Impl::State::Streaming;
   return Status::ok();
@@ -383,22 +411,14 @@ ReadStatus CameraOpenNI2::read(Frame& frame, int timeout_ms) {
   const double deadline_s = monotonicNow_s() + 1e-3 * timeout_ms;
   openni::VideoStream* streams[] = {&m.color, &m.depth};
   for (;;) {
-    if (m.pairPending(frame, false)) return ReadStatus::Frame;
-    if (isFile && !m.havePendingColor && m.colorFramesRead >= m.diagnostics.fileColorFrames)
+    if (isFile && m.colorFramesRead >= m.diagnostics.fileColorFrames)
       return ReadStatus::EndOfStream;
     const int remaining_ms = static_cast<int>(1e3 * (deadline_s - monotonicNow_s()));
     int ready = -1;
     const openni::Status waited =
         openni::OpenNI::waitForAnyStream(streams, 2, &ready, remaining_ms > 0 ? remaining_ms : 0);
     if (m.lost) return ReadStatus::DeviceLost;
-    if (waited == openni::STATUS_TIME_OUT) {
-      // A colour frame whose depth did not come in time still goes out (recording.md keeps
-      // unpaired colour frames), and a file that stopped producing has ended.
-      if (m.pairPending(frame, true)) return ReadStatus::Frame;
-      if (isFile && m.colorFramesRead >= m.diagnostics.fileColorFrames)
-        return ReadStatus::EndOfStream;
-      return ReadStatus::Timeout;
-    }
+    if (waited == openni::STATUS_TIME_OUT) return ReadStatus::Timeout;
     if (waited != openni::STATUS_OK || ready < 0) return ReadStatus::DeviceLost;
     openni::VideoFrameRef ref;
     if (streams[ready]->readFrame(&ref) != openni::STATUS_OK) return ReadStatus::DeviceLost;
@@ -407,19 +427,17 @@ ReadStatus CameraOpenNI2::read(Frame& frame, int timeout_ms) {
       continue;
     }
     ++m.colorFramesRead;
-    Frame incoming;
-    if (!m.fillColor(ref, incoming)) continue;
-    // A second colour frame before the first found its depth: the first goes out alone.
-    const bool flushed = m.pairPending(frame, true);
-    m.pendingColor = std::move(incoming);
-    m.havePendingColor = true;
-    if (flushed) return ReadStatus::Frame;
+    if (m.fillColor(ref, frame)) return m.attachDepth(frame);
   }
 }
 
 Status CameraOpenNI2::recordOni(const std::string& path) {
   Impl& m = *impl_;
   if (m.state == Impl::State::Closed) return {ErrorCode::InvalidState, "camera is not open"};
+  if (m.state == Impl::State::Streaming)
+    return {ErrorCode::InvalidState,
+            "start recording before start(), so that both streams' "
+            "first frames are in the file"};
   if (m.diagnostics.isFile)
     return {ErrorCode::InvalidArgument, "already playing a recording; copy the file instead"};
   if (m.recorder.isValid()) return {ErrorCode::InvalidState, "already recording"};
@@ -431,16 +449,34 @@ Status CameraOpenNI2::recordOni(const std::string& path) {
     m.stopRecording();
     return {ErrorCode::IoError, "cannot record " + path + ": " + why};
   }
+  // OpenNI2's Recorder starts on its own thread and drops frames until then, and it
+  // restarts each stream's clock at that stream's first recorded frame: were colour 1
+  // dropped and depth 1 kept, the file would pair colour n+1 with depth n. Its file stops
+  // growing once it has written the start records; only then may frames flow.
+  off_t lastSize = -1;
+  int stablePolls = 0;
+  for (int i = 0; i < 200 && stablePolls < 10; ++i) {
+    struct stat st {};
+    const off_t size = ::stat(path.c_str(), &st) == 0 ? st.st_size : -1;
+    stablePolls = size > 0 && size == lastSize ? stablePolls + 1 : 0;
+    lastSize = size;
+    ::usleep(10000);
+  }
   return Status::ok();
 }
 
 void CameraOpenNI2::stop() {
   Impl& m = *impl_;
+  // Colour first, then depth, then the recorder: a file then never ends on a colour frame
+  // whose depth was not recorded (trailing depth frames are harmless).
+  if (m.state == Impl::State::Streaming) {
+    m.color.stop();
+    // The last colour frame's depth may still be on its way: give it 1.5 frame periods.
+    if (m.recorder.isValid()) ::usleep(static_cast<useconds_t>(1.5e6 / m.info.nominalRateHz));
+    m.depth.stop();
+    m.state = Impl::State::Open;
+  }
   m.stopRecording();
-  if (m.state != Impl::State::Streaming) return;
-  m.color.stop();
-  m.depth.stop();
-  m.state = Impl::State::Open;
 }
 
 void CameraOpenNI2::close() {

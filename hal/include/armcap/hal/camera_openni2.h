@@ -40,6 +40,9 @@ struct CameraOpenNI2Config {
   /// A colour frame is paired with the depth frame nearest in time within this gap, seconds
   /// (recording.md's max_pair_gap_s); otherwise it is delivered without depth.
   double maxPairGap_s = 0.02;
+  /// How long read() waits for the depth of a colour frame that came first, seconds (a
+  /// read may overrun its timeout by this much); then the colour goes out without depth.
+  double depthWait_s = 0.1;
   /// Where the udev rule ships, named in the permission-denied message.
   std::string udevRulePath = "deploy/udev/60-armcap-camera.rules";
   /// USB device tree, to tell "permission denied" from other open failures (tests override).
@@ -108,7 +111,8 @@ class CameraOpenNI2 : public Camera {
 
   /// Records what the device streams into an .oni file with OpenNI2's own Recorder
   /// (lossless), from now until stop() or close(): a session to attach to a bug report,
-  /// which any OpenNI2 player (and this backend, by its path) replays. Open or Streaming,
+  /// which any OpenNI2 player (and this backend, by its path) replays. Call it between
+  /// open() and start() (it waits up to 2 s for OpenNI2's recorder thread to be ready);
   /// live devices only.
   Status recordOni(const std::string& path);
 
