@@ -108,6 +108,7 @@ Problem prepareProblem(const IkInput& in, const IkSettings& settings) {
   p.handRel_m.assign(n, kMissingVec3);
   p.postureRef.assign(n, JointAngles{});
   p.hasRef.assign(n, 0);
+  p.swivelRef_rad.assign(n, kNaN);
   p.pinsOf.assign(n, {});
   p.velocityLimit_radps = settings.maxJointVelocity_radps;
   for (int i = 0; i < 4; ++i) p.range_rad[i] = settings.maxAngle_rad[i] - settings.minAngle_rad[i];
@@ -207,6 +208,15 @@ void updatePostureReferences(Problem& p, const std::vector<JointAngles>& theta) 
       const JointAngles& b = theta[after == kNone ? before : after];
       for (int i = 0; i < 4; ++i) p.postureRef[t][i] = a[i] + u * (b[i] - a[i]);
       p.hasRef[t] = 1;
+      if (oc.marker == IkOcclusion::Marker::Elbow && !isMissing(p.handRel_m[t])) {
+        // The elbow's swivel about the shoulder→hand axis, blended between its values at the
+        // two ends, defines where the unseen elbow should be for the seen hand.
+        const ArmPoints pa = forwardKinematics(a, p.settings.lengths, p.settings.side);
+        const ArmPoints pb = forwardKinematics(b, p.settings.lengths, p.settings.side);
+        const double sa = swivelAngle(pa.elbow, pa.hand);
+        const double d = std::remainder(swivelAngle(pb.elbow, pb.hand) - sa, 2 * kPi);
+        p.swivelRef_rad[t] = sa + u * d;
+      }
     }
   }
 }
@@ -229,6 +239,44 @@ double markerTerm(const Problem& p, std::size_t t, const JointAngles& theta, dou
   return cost;
 }
 
+namespace {
+Vec3 cross(const Vec3& a, const Vec3& b) {
+  return {a.y * b.z - a.z * b.y, a.z * b.x - a.x * b.z, a.x * b.y - a.y * b.x};
+}
+double dot(const Vec3& a, const Vec3& b) { return a.x * b.x + a.y * b.y + a.z * b.z; }
+Vec3 scaled(const Vec3& v, double s) { return {v.x * s, v.y * s, v.z * s}; }
+
+// Unit axis n (shoulder→hand) and the circle's "elbow down" and second directions.
+void swivelFrame(const Vec3& handRel, Vec3& n, Vec3& down, Vec3& side) {
+  const double h = norm(handRel);
+  n = h > 1e-9 ? scaled(handRel, 1.0 / h) : Vec3{0, -1, 0};
+  Vec3 g{0, -1, 0};
+  if (std::fabs(dot(g, n)) > 0.999) g = {1, 0, 0};  // hand straight down or up
+  down = sub(g, scaled(n, dot(g, n)));
+  down = scaled(down, 1.0 / norm(down));
+  side = cross(n, down);
+}
+}  // namespace
+
+double swivelAngle(const Vec3& elbowRel, const Vec3& handRel) {
+  Vec3 n, down, side;
+  swivelFrame(handRel, n, down, side);
+  const Vec3 r = sub(elbowRel, scaled(n, dot(elbowRel, n)));
+  return std::atan2(dot(r, side), dot(r, down));
+}
+
+Vec3 elbowAtSwivel(const Problem& p, const Vec3& handRel, double swivel) {
+  const double l1 = p.settings.lengths.upperArm_m, l2 = p.settings.lengths.forearm_m;
+  Vec3 n, down, side;
+  swivelFrame(handRel, n, down, side);
+  const double d = std::clamp(norm(handRel), std::fabs(l1 - l2) + 1e-6, l1 + l2 - 1e-6);
+  const double along = (l1 * l1 - l2 * l2 + d * d) / (2 * d);
+  const double radius = std::sqrt(std::max(0.0, l1 * l1 - along * along));
+  const double c = radius * std::cos(swivel), s = radius * std::sin(swivel);
+  return {along * n.x + c * down.x + s * side.x, along * n.y + c * down.y + s * side.y,
+          along * n.z + c * down.z + s * side.z};
+}
+
 double postureTerm(const Problem& p, std::size_t t, const JointAngles& theta, double* grad) {
   if (!p.hasRef[t]) return 0.0;
   // Cost (3) divides by θ_oc itself, which is undefined at 0 rad and not a squared norm;
@@ -238,6 +286,22 @@ double postureTerm(const Problem& p, std::size_t t, const JointAngles& theta, do
     const double d = (theta[i] - p.postureRef[t][i]) / p.range_rad[i];
     cost += p.settings.occlusionPostureWeight * d * d;
     if (grad) grad[i] += 2.0 * p.settings.occlusionPostureWeight * d / p.range_rad[i];
+  }
+  // With the hand seen and the elbow not, one degree of freedom is left: the elbow's swivel
+  // about the shoulder→hand axis. Blending the joint angles (above) does not keep the
+  // swivel, which people keep nearly constant in reaching, so the reference elbow point of
+  // the blended swivel is tracked as a soft virtual marker.
+  if (std::isfinite(p.swivelRef_rad[t])) {
+    const Vec3 target = elbowAtSwivel(p, p.handRel_m[t], p.swivelRef_rad[t]);
+    ArmJacobians jac;
+    const ArmPoints pts = forwardKinematics(theta, p.settings.lengths, p.settings.side, jac);
+    const double w = p.settings.occlusionSwivelWeight /
+                     (p.settings.lengths.upperArm_m * p.settings.lengths.upperArm_m);
+    const Vec3 e = sub(pts.elbow, target);
+    cost += w * dot(e, e);
+    if (grad)
+      for (int k = 0; k < 4; ++k)
+        grad[k] += 2 * w * (e.x * jac.elbow[k] + e.y * jac.elbow[4 + k] + e.z * jac.elbow[8 + k]);
   }
   return cost;
 }

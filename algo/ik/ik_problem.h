@@ -37,6 +37,8 @@ struct Problem {
   JointAngles range_rad{};              ///< θmax − θmin, normalises cost (3)
   std::vector<JointAngles> postureRef;  ///< θref of cost (3); valid where hasRef
   std::vector<char> hasRef;
+  /// Elbow swivel angle of the reference for elbow-occluded samples (NaN: none), rad.
+  std::vector<double> swivelRef_rad;
   std::vector<Pin> pins;
   std::vector<std::vector<std::size_t>> pinsOf;  ///< pins each sample takes part in
   std::vector<IkOcclusion> occlusions;
@@ -61,6 +63,12 @@ Problem prepareProblem(const IkInput& input, const IkSettings& settings);
 /// θref of cost (3) for occluded samples: the estimate just before the occlusion (the
 /// paper's θ_oc) blended linearly in time towards the estimate just after it.
 void updatePostureReferences(Problem& problem, const std::vector<JointAngles>& theta);
+
+/// Swivel angle (rad) of the elbow about the shoulder→hand axis, 0 when the elbow is as
+/// low as it can be (its circle's point nearest −Y), both relative to the shoulder.
+double swivelAngle(const Vec3& elbowRel, const Vec3& handRel);
+/// The elbow point of swivel angle φ for a hand at handRel and the model's lengths.
+Vec3 elbowAtSwivel(const Problem& p, const Vec3& handRel, double swivel_rad);
 
 /// Marker cost (1) of one sample (unnormalised), gradient added to grad if not null.
 double markerTerm(const Problem& p, std::size_t t, const JointAngles& theta, double* grad);

@@ -129,12 +129,13 @@ class IkSolver {
   }
 
   /// Solves sample t with its neighbours fixed. causal: only the previous neighbour and no
-  /// (2c) box (pass 1); otherwise both neighbours and the (2c) box. Returns max |Δθ|.
-  double solveSample(std::size_t t, bool causal, const JointAngles& start) {
+  /// (2c) box (pass 1); otherwise both neighbours and the (2c) box. alone: no neighbour
+  /// terms at all (the occlusion restart). Returns max |Δθ|.
+  double solveSample(std::size_t t, bool causal, const JointAngles& start, bool alone = false) {
     SampleContext c;
     c.p = &p_;
     c.t = t;
-    const bool prevOk = t > 0 && p_.solvable[t - 1];
+    const bool prevOk = !alone && t > 0 && p_.solvable[t - 1];
     const bool nextOk = !causal && t + 1 < p_.n && p_.solvable[t + 1];
     double lo[4], hi[4];
     for (int i = 0; i < 4; ++i) {
@@ -151,12 +152,13 @@ class IkSolver {
       c.wNext = p_.smoothWeight(t + 1);
       clampBox(lo, hi, theta_[t + 1], p_.maxStep_rad(t + 1));
     }
+    // Pins act on the occluded sample only: the source sample, where the marker is seen,
+    // is not pulled towards a possibly poor estimate inside the occlusion.
     for (std::size_t k : p_.pinsOf[t]) {
       const Pin& pin = p_.pins[k];
-      const std::size_t other = pin.pinned == t ? pin.source : pin.pinned;
-      if (!std::isfinite(theta_[other][0]) || c.targetCount == 4) continue;
-      if (causal && other > t) continue;  // not solved yet in the causal pass
-      c.targets[c.targetCount++] = {&pin, pinPoint(p_, pin, theta_[other], nullptr)};
+      if (pin.pinned != t || !std::isfinite(theta_[pin.source][0]) || c.targetCount == 4) continue;
+      if (causal && pin.source > t) continue;  // not solved yet in the causal pass
+      c.targets[c.targetCount++] = {&pin, pinPoint(p_, pin, theta_[pin.source], nullptr)};
     }
     double x[4];
     for (int i = 0; i < 4; ++i) x[i] = std::clamp(start[i], lo[i], hi[i]);
@@ -166,12 +168,44 @@ class IkSolver {
     double startCost = sampleCost(c, x, nullptr);
     double xs[4] = {x[0], x[1], x[2], x[3]};
     double cost = 0.0;
-    const nlopt_result r = nlopt_optimize(sample_.get(), x, &cost);
+    // SLSQP sometimes stops on its f tolerance far from the minimum after a long step (its
+    // quasi-Newton Hessian is still poor); restart it while the projected gradient is not
+    // small. Warm-started samples need no restart.
+    nlopt_result r = NLOPT_FAILURE;
+    for (int attempt = 0; attempt < 4; ++attempt) {
+      r = nlopt_optimize(sample_.get(), x, &cost);
+      if (r < 0 && r != NLOPT_ROUNDOFF_LIMITED) break;
+      double g[4];
+      sampleCost(c, x, g);
+      double norm2 = 0.0;
+      for (int i = 0; i < 4; ++i) {
+        const bool atLo = x[i] <= lo[i] + 1e-12 && g[i] > 0;
+        const bool atHi = x[i] >= hi[i] - 1e-12 && g[i] < 0;
+        if (!atLo && !atHi) norm2 += g[i] * g[i];
+      }
+      if (norm2 < 1e-10) break;
+    }
     ++report_.perSampleSolves;
     IkStatus st = statusFrom(r);
     if (st == IkStatus::Failed || !std::isfinite(cost) || cost > startCost) {
       std::copy(xs, xs + 4, x);  // keep the (feasible) start
       cost = startCost;
+    }
+    // A start far from the answer (after an occlusion, a fast move) can end in a local
+    // minimum of the 4-variable cost with a marker centimetres off; where both markers are
+    // seen, the inverse geometric model is a second start and the better result is kept.
+    if (!seeding_ && misfit(t, x) > kRestartResidual_m) {
+      double y[4];
+      const JointAngles seed = analyticSeed(p_, t, nullptr);
+      for (int i = 0; i < 4; ++i) y[i] = std::clamp(seed[i], lo[i], hi[i]);
+      double other = 0.0;
+      const nlopt_result r2 = nlopt_optimize(sample_.get(), y, &other);
+      ++report_.perSampleSolves;
+      if (std::isfinite(other) && other < cost && statusFrom(r2) != IkStatus::Failed) {
+        std::copy(y, y + 4, x);
+        cost = other;
+        st = statusFrom(r2);
+      }
     }
     status_[t] = st;
     lastCost_ = cost;
@@ -184,6 +218,8 @@ class IkSolver {
   }
 
   double lastCost() const { return lastCost_; }
+  /// While true (multi-start seeding), solveSample does not try the analytic restart.
+  void setSeeding(bool seeding) { seeding_ = seeding; }
 
   /// Re-solves samples [first, first + count) jointly (constraints 2a-2c, all terms), the
   /// samples just outside fixed. Keeps the result only if feasible and not worse.
@@ -195,7 +231,8 @@ class IkSolver {
     std::size_t a, b;                  // free samples [a, b)
     std::vector<std::size_t> pairs;    // t: (2c) between t − 1 and t
     std::vector<std::size_t> torques;  // t: (2b) at t
-    std::vector<std::size_t> pins;     // pins touching the window
+    std::vector<std::size_t> pins;     // pins whose occluded sample is in the window
+    std::vector<Vec3> pinTargets;      // their sources' points, fixed for the window
   };
   double windowCost(const Window& w, const double* x, double* grad);
   void windowVelocity(const Window& w, const double* x, double* result, double* grad);
@@ -215,6 +252,20 @@ class IkSolver {
     }
   }
 
+  // Largest marker residual (m) at x where both markers are seen, else 0.
+  double misfit(std::size_t t, const double* x) const {
+    if (isMissing(p_.elbowRel_m[t]) || isMissing(p_.handRel_m[t])) return 0.0;
+    const ArmPoints m =
+        forwardKinematics({x[0], x[1], x[2], x[3]}, p_.settings.lengths, p_.settings.side);
+    auto dist = [](const Vec3& a, const Vec3& b) {
+      return std::sqrt((a.x - b.x) * (a.x - b.x) + (a.y - b.y) * (a.y - b.y) +
+                       (a.z - b.z) * (a.z - b.z));
+    };
+    return std::max(dist(m.elbow, p_.elbowRel_m[t]), dist(m.hand, p_.handRel_m[t]));
+  }
+  static constexpr double kRestartResidual_m = 0.03;
+
+  bool seeding_ = false;
   Problem& p_;
   std::vector<JointAngles>& theta_;
   std::vector<IkStatus>& status_;
@@ -271,13 +322,11 @@ double IkSolver::windowCost(const Window& w, const double* x, double* grad) {
       if (g0) g0[i] -= 2 * sw * d;
     }
   }
-  for (std::size_t k : w.pins) {
-    const Pin& pin = p_.pins[k];
-    std::array<double, 12> ja, jb;
+  for (std::size_t k = 0; k < w.pins.size(); ++k) {
+    const Pin& pin = p_.pins[w.pins[k]];
+    std::array<double, 12> ja;
     const Vec3 pa = pinPoint(p_, pin, theta_[pin.pinned], &ja);
-    const Vec3 pb = pinPoint(p_, pin, theta_[pin.source], &jb);
-    cost += pinTerm(p_, pin, pa, pb, &ja, gradOf(pin.pinned));
-    if (double* g = gradOf(pin.source)) pinTerm(p_, pin, pb, pa, &jb, g);
+    cost += pinTerm(p_, pin, pa, w.pinTargets[k], &ja, gradOf(pin.pinned));
   }
   return cost;
 }
@@ -361,7 +410,7 @@ void IkSolver::windowViolation(const Window& w, double& velocity_rad, double& to
 
 IkWindow IkSolver::solveWindow(std::size_t first, std::size_t count, bool includeTorque,
                                int maxEval) {
-  Window w{this, first, first + count, {}, {}, {}};
+  Window w{this, first, first + count, {}, {}, {}, {}};
   for (std::size_t t = std::max<std::size_t>(w.a, 1); t <= w.b && t < p_.n; ++t)
     if (p_.solvable[t] && p_.solvable[t - 1]) w.pairs.push_back(t);
   if (includeTorque)
@@ -369,8 +418,10 @@ IkWindow IkSolver::solveWindow(std::size_t first, std::size_t count, bool includ
       if (p_.hasTorque(t)) w.torques.push_back(t);
   for (std::size_t k = 0; k < p_.pins.size(); ++k) {
     const Pin& pin = p_.pins[k];
-    if ((pin.pinned >= w.a && pin.pinned < w.b) || (pin.source >= w.a && pin.source < w.b))
+    if (pin.pinned >= w.a && pin.pinned < w.b) {
       w.pins.push_back(k);
+      w.pinTargets.push_back(pinPoint(p_, pin, theta_[pin.source], nullptr));
+    }
   }
   const unsigned nv = static_cast<unsigned>(4 * count);
   std::vector<double> x(nv), lo(nv), hi(nv), original(nv);
@@ -432,6 +483,7 @@ namespace {
 void seedAndSolve(IkSolver& solver, const Problem& p, std::vector<JointAngles>& theta,
                   std::size_t t) {
   const JointAngles seed = analyticSeed(p, t, nullptr);
+  solver.setSeeding(true);
   JointAngles best = seed;
   double bestCost = 1e300;
   for (double offset : {0.0, -kPi / 4, kPi / 4}) {
@@ -445,6 +497,7 @@ void seedAndSolve(IkSolver& solver, const Problem& p, std::vector<JointAngles>& 
     }
   }
   theta[t] = best;
+  solver.setSeeding(false);
 }
 
 void report(const IkProgress& progress, double fraction) {
@@ -475,6 +528,10 @@ IkResult solveIk(const IkInput& input, const IkSettings& settings, const IkProgr
     if (before != kNone && std::isfinite(theta[before][0])) {
       p.postureRef[t] = theta[before];
       p.hasRef[t] = 1;
+      if ((p.flags[t] & kElbowMissing) && !isMissing(p.handRel_m[t])) {
+        const ArmPoints pb = forwardKinematics(theta[before], p.settings.lengths, p.settings.side);
+        p.swivelRef_rad[t] = swivelAngle(pb.elbow, pb.hand);
+      }
     }
     if (t > 0 && p.solvable[t - 1])
       solver.solveSample(t, true, theta[t - 1]);
@@ -482,6 +539,11 @@ IkResult solveIk(const IkInput& input, const IkSettings& settings, const IkProgr
       seedAndSolve(solver, p, theta, t);
   }
   updatePostureReferences(p, theta);
+  // The causal pass held occluded samples near θ_oc; re-solve them (still without the (2c)
+  // box) from θref, which also knows the estimate after the occlusion. Sweeps alone would need
+  // O(L²) passes to carry the end pin (4b) back through an occlusion of L samples.
+  for (std::size_t t = 0; t < n; ++t)
+    if (p.hasRef[t]) solver.solveSample(t, true, p.postureRef[t], true);
 
   // Constraint (2c): a movement faster than the limit is processed with the limit raised.
   const double fastest = fastestMovement_radps(p, theta);
@@ -515,11 +577,14 @@ IkResult solveIk(const IkInput& input, const IkSettings& settings, const IkProgr
     }
     ++result.report.sweeps;
     const std::vector<JointAngles> oldRefs = p.postureRef;
+    const std::vector<double> oldSwivels = p.swivelRef_rad;
     updatePostureReferences(p, theta);
     for (std::size_t t = 0; t < n; ++t)
       if (p.hasRef[t])
         for (int i = 0; i < 4; ++i)
-          if (std::fabs(p.postureRef[t][i] - oldRefs[t][i]) > 1e-9) dirty[t] = 1;
+          if (std::fabs(p.postureRef[t][i] - oldRefs[t][i]) > 1e-9 ||
+              std::fabs(p.swivelRef_rad[t] - oldSwivels[t]) > 1e-9)
+            dirty[t] = 1;
     const double next = objective(p, theta).total();
     const bool converged =
         std::fabs(cost - next) <= settings.sweepRelativeTolerance * std::fabs(cost);

@@ -1,3 +1,4 @@
 # tests/ik: the constrained IK (algo_ik) and the trajectory stage (daemon_pipeline).
 armcap_test(test_ik_roundtrip SOURCES test_ik_roundtrip.cpp LIBS algo_ik LABELS unit TIMEOUT 120)
 armcap_test(test_ik_windowed SOURCES test_ik_windowed.cpp LIBS algo_ik LABELS unit TIMEOUT 300)
+armcap_test(test_ik_occlusion SOURCES test_ik_occlusion.cpp LIBS algo_ik LABELS unit TIMEOUT 120)

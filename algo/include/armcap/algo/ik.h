@@ -63,6 +63,9 @@ struct IkSettings {
   /// Occlusion cost (3): weight w_oc of the posture regularity towards θref during a
   /// marker occlusion (dimensionless; angles normalised by the joint range).
   double occlusionPostureWeight = 2e-4;
+  /// With the elbow occluded and the hand seen: weight of the reference elbow point of
+  /// the swivel angle blended between the occlusion's ends (dimensionless, per l1²).
+  double occlusionSwivelWeight = 1.0;
   /// Pins (4a, 4b): weight w_pin keeping the occluded marker's model position at the
   /// first/last occluded sample equal to the one computed just before/after.
   double occlusionPinWeight = 1.0;
