@@ -99,8 +99,6 @@ void finalizeResult(const Problem& p, const std::vector<JointAngles>& theta,
     const JointAngles& th = theta[t];
     out.theta_rad = th;
     out.status = sampleStatus[t];
-    ++r.statusCounts[static_cast<std::size_t>(out.status)];
-    overall = worse(overall, out.status);
     out.model_m = forwardKinematics(th, s.lengths, s.side);
     if (!isMissing(p.elbowRel_m[t])) {
       out.elbowResidual_m = distance(out.model_m.elbow, p.elbowRel_m[t]);
@@ -132,6 +130,19 @@ void finalizeResult(const Problem& p, const std::vector<JointAngles>& theta,
         if (std::fabs(tau) >= s.maxJointTorque_Nm * (1 - 1e-3)) out.flags |= kTorqueLimitActive;
       }
     }
+    // A constraint left violated (the solver kept the best point it had) is reported as such.
+    bool velocityViolated = false, torqueViolated = false;
+    for (std::size_t u : {t, t + 1})
+      if (u > 0 && u < p.n && p.solvable[u] && p.solvable[u - 1])
+        for (int i = 0; i < 4; ++i)
+          velocityViolated = velocityViolated ||
+                             std::fabs(theta[u][i] - theta[u - 1][i]) > p.maxStep_rad(u) + 1e-6;
+    for (double tau : out.torque_Nm)
+      torqueViolated = torqueViolated || std::fabs(tau) > s.maxJointTorque_Nm * (1 + 1e-3);
+    if (velocityViolated || (torqueViolated && s.enforceTorqueLimit))
+      out.status = IkStatus::Infeasible;
+    ++r.statusCounts[static_cast<std::size_t>(out.status)];
+    overall = worse(overall, out.status);
     if (out.flags & kRotationUnobservable) ++r.rotationUnobservableSamples;
     if (out.flags & kNearGimbal) ++r.nearGimbalSamples;
     if (out.flags & kJointLimitActive) ++r.jointLimitActiveSamples;

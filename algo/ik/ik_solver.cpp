@@ -128,15 +128,25 @@ class IkSolver {
     nlopt_set_maxeval(sample_.get(), p.settings.maxIterationsPerSample);
   }
 
-  /// Solves sample t with its neighbours fixed. causal: only the previous neighbour and no
-  /// (2c) box (pass 1); otherwise both neighbours and the (2c) box. alone: no neighbour
+  /// Which neighbours a per-sample solve sees, and whether (2c) bounds it around them.
+  struct Neighbours {
+    bool previous = true;
+    bool next = true;
+    bool velocityBox = true;
+  };
+  static constexpr Neighbours kCausal{true, false, false};      // pass 1
+  static constexpr Neighbours kCausalBoxed{true, false, true};  // feasibility repair
+  static constexpr Neighbours kAlone{false, false, false};      // occlusion restart
+  static constexpr Neighbours kBoth{true, true, true};          // Gauss–Seidel sweeps
+
+  /// Solves sample t with its neighbours fixed (see Neighbours). Returns max |Δθ|.
   /// terms at all (the occlusion restart). Returns max |Δθ|.
-  double solveSample(std::size_t t, bool causal, const JointAngles& start, bool alone = false) {
+  double solveSample(std::size_t t, Neighbours use, const JointAngles& start) {
     SampleContext c;
     c.p = &p_;
     c.t = t;
-    const bool prevOk = !alone && t > 0 && p_.solvable[t - 1];
-    const bool nextOk = !causal && t + 1 < p_.n && p_.solvable[t + 1];
+    const bool prevOk = use.previous && t > 0 && p_.solvable[t - 1];
+    const bool nextOk = use.next && t + 1 < p_.n && p_.solvable[t + 1];
     double lo[4], hi[4];
     for (int i = 0; i < 4; ++i) {
       lo[i] = p_.settings.minAngle_rad[i];
@@ -145,19 +155,19 @@ class IkSolver {
     if (prevOk) {
       c.prev = &theta_[t - 1];
       c.wPrev = p_.smoothWeight(t);
-      if (!causal) clampBox(lo, hi, theta_[t - 1], p_.maxStep_rad(t));
+      if (use.velocityBox) clampBox(lo, hi, theta_[t - 1], p_.maxStep_rad(t));
     }
     if (nextOk) {
       c.next = &theta_[t + 1];
       c.wNext = p_.smoothWeight(t + 1);
-      clampBox(lo, hi, theta_[t + 1], p_.maxStep_rad(t + 1));
+      if (use.velocityBox) clampBox(lo, hi, theta_[t + 1], p_.maxStep_rad(t + 1));
     }
     // Pins act on the occluded sample only: the source sample, where the marker is seen,
     // is not pulled towards a possibly poor estimate inside the occlusion.
     for (std::size_t k : p_.pinsOf[t]) {
       const Pin& pin = p_.pins[k];
       if (pin.pinned != t || !std::isfinite(theta_[pin.source][0]) || c.targetCount == 4) continue;
-      if (causal && pin.source > t) continue;  // not solved yet in the causal pass
+      if (!use.next && pin.source > t) continue;  // not solved yet in a causal pass
       c.targets[c.targetCount++] = {&pin, pinPoint(p_, pin, theta_[pin.source], nullptr)};
     }
     double x[4];
@@ -490,7 +500,7 @@ void seedAndSolve(IkSolver& solver, const Problem& p, std::vector<JointAngles>& 
     JointAngles start = seed;
     start[2] += offset;
     theta[t] = start;
-    solver.solveSample(t, true, start);
+    solver.solveSample(t, IkSolver::kCausal, start);
     if (solver.lastCost() < bestCost) {
       bestCost = solver.lastCost();
       best = theta[t];
@@ -534,7 +544,7 @@ IkResult solveIk(const IkInput& input, const IkSettings& settings, const IkProgr
       }
     }
     if (t > 0 && p.solvable[t - 1])
-      solver.solveSample(t, true, theta[t - 1]);
+      solver.solveSample(t, IkSolver::kCausal, theta[t - 1]);
     else
       seedAndSolve(solver, p, theta, t);
   }
@@ -543,7 +553,7 @@ IkResult solveIk(const IkInput& input, const IkSettings& settings, const IkProgr
   // box) from θref, which also knows the estimate after the occlusion. Sweeps alone would need
   // O(L²) passes to carry the end pin (4b) back through an occlusion of L samples.
   for (std::size_t t = 0; t < n; ++t)
-    if (p.hasRef[t]) solver.solveSample(t, true, p.postureRef[t], true);
+    if (p.hasRef[t]) solver.solveSample(t, IkSolver::kAlone, p.postureRef[t]);
 
   // Constraint (2c): a movement faster than the limit is processed with the limit raised.
   const double fastest = fastestMovement_radps(p, theta);
@@ -557,40 +567,63 @@ IkResult solveIk(const IkInput& input, const IkSettings& settings, const IkProgr
 
   // Pass 2: Gauss–Seidel sweeps with both neighbours.
   std::vector<char> dirty(p.solvable.begin(), p.solvable.end());
-  double cost = objective(p, theta).total();
-  for (int sweep = 0; sweep < settings.maxSweeps; ++sweep) {
-    report(progress, 0.3 + 0.5 * sweep / std::max(1, settings.maxSweeps));
-    const bool forward = sweep % 2 == 0;
-    bool any = false;
-    for (std::size_t k = 0; k < n; ++k) {
-      const std::size_t t = forward ? k : n - 1 - k;
-      if (!dirty[t]) continue;
-      dirty[t] = 0;
-      if (solver.solveSample(t, false, theta[t]) <= 1e-9) continue;
-      any = true;
-      if (t > 0 && p.solvable[t - 1]) dirty[t - 1] = 1;
-      if (t + 1 < n && p.solvable[t + 1]) dirty[t + 1] = 1;
-      for (std::size_t pk : p.pinsOf[t]) {
-        const Pin& pin = p.pins[pk];
-        dirty[pin.pinned] = dirty[pin.source] = 1;
+  auto sweeps = [&](int maxSweeps) {
+    double cost = objective(p, theta).total();
+    for (int sweep = 0; sweep < maxSweeps; ++sweep) {
+      report(progress, 0.3 + 0.5 * result.report.sweeps / std::max(1, settings.maxSweeps + 2));
+      const bool forward = sweep % 2 == 0;
+      bool any = false;
+      for (std::size_t k = 0; k < n; ++k) {
+        const std::size_t t = forward ? k : n - 1 - k;
+        if (!dirty[t]) continue;
+        dirty[t] = 0;
+        if (solver.solveSample(t, IkSolver::kBoth, theta[t]) <= 1e-9) continue;
+        any = true;
+        if (t > 0 && p.solvable[t - 1]) dirty[t - 1] = 1;
+        if (t + 1 < n && p.solvable[t + 1]) dirty[t + 1] = 1;
+        for (std::size_t pk : p.pinsOf[t]) {
+          const Pin& pin = p.pins[pk];
+          dirty[pin.pinned] = dirty[pin.source] = 1;
+        }
       }
+      ++result.report.sweeps;
+      const std::vector<JointAngles> oldRefs = p.postureRef;
+      const std::vector<double> oldSwivels = p.swivelRef_rad;
+      updatePostureReferences(p, theta);
+      for (std::size_t t = 0; t < n; ++t)
+        if (p.hasRef[t])
+          for (int i = 0; i < 4; ++i)
+            if (std::fabs(p.postureRef[t][i] - oldRefs[t][i]) > 1e-9 ||
+                std::fabs(p.swivelRef_rad[t] - oldSwivels[t]) > 1e-9)
+              dirty[t] = 1;
+      const double next = objective(p, theta).total();
+      const bool converged =
+          std::fabs(cost - next) <= settings.sweepRelativeTolerance * std::fabs(cost);
+      cost = next;
+      if (!any || converged) break;
     }
-    ++result.report.sweeps;
-    const std::vector<JointAngles> oldRefs = p.postureRef;
-    const std::vector<double> oldSwivels = p.swivelRef_rad;
-    updatePostureReferences(p, theta);
-    for (std::size_t t = 0; t < n; ++t)
-      if (p.hasRef[t])
-        for (int i = 0; i < 4; ++i)
-          if (std::fabs(p.postureRef[t][i] - oldRefs[t][i]) > 1e-9 ||
-              std::fabs(p.swivelRef_rad[t] - oldSwivels[t]) > 1e-9)
-            dirty[t] = 1;
-    const double next = objective(p, theta).total();
-    const bool converged =
-        std::fabs(cost - next) <= settings.sweepRelativeTolerance * std::fabs(cost);
-    cost = next;
-    if (!any || converged) break;
-  }
+  };
+  sweeps(settings.maxSweeps);
+
+  // Where neighbours were too far apart for (2c) (a movement faster than a strict limit
+  // over many samples), sweeps cannot make the trajectory feasible: a forward pass bounding
+  // each violating sample by its predecessor does (the per-frame method), then two sweeps
+  // improve it again without leaving the feasible set.
+  auto violates = [&](std::size_t t) {
+    if (t == 0 || !p.solvable[t] || !p.solvable[t - 1]) return false;
+    for (int i = 0; i < 4; ++i)
+      if (std::fabs(theta[t][i] - theta[t - 1][i]) > p.maxStep_rad(t) + 1e-12) return true;
+    return false;
+  };
+  bool repaired = false;
+  for (std::size_t t = 1; t < n; ++t)
+    if (violates(t)) {
+      solver.solveSample(t, IkSolver::kCausalBoxed, theta[t]);
+      dirty[t] = 1;
+      if (t + 1 < n && p.solvable[t + 1]) dirty[t + 1] = 1;
+      repaired = true;
+    }
+  if (repaired) sweeps(2);
 
   // Pass 3: windows where (2c) is active or (2b) is close to its limit.
   std::vector<char> mark(n, 0), torqueNear(n, 0);
