@@ -3,6 +3,7 @@
 #include <armcap/algo/signal.h>
 #include <armcap/daemon/formats.h>
 
+#include <malloc.h>
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -53,18 +54,30 @@ Session makeSession(double duration_s) {
 }  // namespace
 
 int main() {
-  std::printf("signal chain (resample 30 Hz + gap fill + 2nd-order 6 Hz filtfilt), 3 markers\n");
-  std::printf("%-12s %10s %12s %12s\n", "session", "frames", "chain [ms]", "us/frame");
-  for (double duration_s : {10.0, 60.0, 600.0, 3600.0}) {
-    const Session s = makeSession(duration_s);
-    const int repeats = duration_s > 1000 ? 3 : 11;
-    const double ms =
-        medianMs([&] { armcap::algo::conditionMarkers(s.times_s, s.markers); }, repeats);
-    std::printf("%-12s %10zu %12.3f %12.3f\n", (std::to_string(int(duration_s)) + " s").c_str(),
-                s.times_s.size(), ms, 1000.0 * ms / s.times_s.size());
+  // Two passes: glibc hands blocks > 128 KB back to the kernel on free, so each call of a
+  // long session first-touches fresh pages (expensive on this VM); the second pass keeps
+  // freed memory in the heap and shows the computation alone.
+  for (const bool warmHeap : {false, true}) {
+    if (warmHeap) {
+      mallopt(M_MMAP_THRESHOLD, 512 << 20);
+      mallopt(M_TRIM_THRESHOLD, 512 << 20);
+    }
+    std::printf(
+        "signal chain (resample 30 Hz + gap fill + 2nd-order 6 Hz filtfilt), 3 markers, %s\n",
+        warmHeap ? "memory kept in the heap" : "default malloc");
+    std::printf("%-12s %10s %12s %12s\n", "session", "frames", "chain [ms]", "us/frame");
+    for (double duration_s : {10.0, 60.0, 600.0, 3600.0}) {
+      const Session s = makeSession(duration_s);
+      const int repeats = duration_s > 1000 ? 3 : 11;
+      const double ms =
+          medianMs([&] { armcap::algo::conditionMarkers(s.times_s, s.markers); }, repeats);
+      std::printf("%-12s %10zu %12.3f %12.3f\n", (std::to_string(int(duration_s)) + " s").c_str(),
+                  s.times_s.size(), ms, 1000.0 * ms / s.times_s.size());
+    }
+    std::printf("\n");
   }
 
-  std::printf("\nfiltfilt alone, one axis, 600 s at 30 Hz (18000 samples)\n");
+  std::printf("filtfilt alone, one axis, 600 s at 30 Hz (18000 samples)\n");
   std::printf("%-8s %10s\n", "order", "ms");
   for (int order : {2, 4, 8}) {
     const auto f = armcap::algo::designButterworthLowPass(order, 6.0, 30.0);
