@@ -34,7 +34,10 @@ Status CameraRecorder::open() {
   return Status::ok();
 }
 
-const CameraInfo& CameraRecorder::info() const { return inner_->info(); }
+const CameraInfo& CameraRecorder::info() const {
+  static const CameraInfo kNone;
+  return inner_ ? inner_->info() : kNone;
+}
 
 Status CameraRecorder::start() {
   if (!writer_.isOpen()) return {ErrorCode::InvalidState, "recorder is not open"};

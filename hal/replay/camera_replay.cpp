@@ -1,7 +1,9 @@
 // The replay camera: decodes a recording's PNGs into Frames, at real-time pace or at once.
 #include <armcap/hal/camera_replay.h>
 
+#include <algorithm>
 #include <chrono>
+#include <cmath>
 #include <cstring>
 #include <filesystem>
 #include <opencv2/core.hpp>
@@ -101,10 +103,25 @@ Status CameraReplay::start() {
   if (state_ == State::Streaming)
     return {ErrorCode::InvalidState, "replay camera is already streaming"};
   next_ = 0;
+  paceOrigin_ = 0;
   delivered_ = 0;
   error_ = Status::ok();
   hostStart_s_ = monotonicNow_s();
   state_ = State::Streaming;
+  return Status::ok();
+}
+
+Status CameraReplay::seek(double time_s) {
+  if (state_ != State::Streaming)
+    return {ErrorCode::InvalidState, "seek() on a replay camera that is not streaming"};
+  if (!std::isfinite(time_s)) return {ErrorCode::InvalidArgument, "seek time is not finite"};
+  const auto first =
+      std::lower_bound(contents_.color.begin(), contents_.color.end(), time_s,
+                       [](const IndexEntry& entry, double t) { return entry.timestamp_s < t; });
+  next_ = static_cast<std::size_t>(first - contents_.color.begin());  // pairs_[i].color == i
+  paceOrigin_ = std::min(next_, pairs_.size() - 1);
+  hostStart_s_ = monotonicNow_s();
+  error_ = Status::ok();
   return Status::ok();
 }
 
@@ -122,8 +139,8 @@ ReadStatus CameraReplay::read(Frame& frame, int timeout_ms) {
   if (options_.realTime) {
     // Frame i is due at hostStart + (t_i - t_0): the recording's own intervals, jitter
     // and dropped frames included.
-    const double due_s =
-        hostStart_s_ + (colorEntry.timestamp_s - contents_.color.front().timestamp_s);
+    const double due_s = hostStart_s_ + (colorEntry.timestamp_s -
+                                         contents_.color[pairs_[paceOrigin_].color].timestamp_s);
     const double wait_s = due_s - monotonicNow_s();
     if (wait_s > 0) {
       const double timeout_s = timeout_ms / 1000.0;

@@ -555,3 +555,48 @@ TEST(ReplayRobustness, MutatedIndexAndCameraFilesGiveOneLineErrors) {
 
 }  // namespace
 }  // namespace armcap::hal
+
+namespace armcap::hal {
+namespace {
+
+TEST(ReplaySeek, JumpsToTheFirstFrameAtOrAfterTheTime) {
+  TempDir dir;
+  regular(10, 0.1).write(dir);  // colour at 10.0, 10.1, ... 10.9 s
+  CameraReplay replay({dir.str()});
+  ASSERT_TRUE(replay.open());
+  EXPECT_EQ(replay.seek(10.5).code(), ErrorCode::InvalidState);  // not streaming yet
+  ASSERT_TRUE(replay.start());
+  Frame frame;
+  ASSERT_TRUE(replay.seek(10.45));
+  EXPECT_EQ(replay.position(), 5u);
+  ASSERT_EQ(replay.read(frame, 0), ReadStatus::Frame);
+  EXPECT_DOUBLE_EQ(frame.deviceTime_s, 10.5);
+  EXPECT_EQ(frame.colorBgr[0], 5);
+  EXPECT_EQ(frame.depth[0], 1005);  // its own depth partner
+  EXPECT_EQ(frame.number, 0u);      // numbers count deliveries, not positions
+  ASSERT_TRUE(replay.seek(9.0));    // before the start: the first frame
+  ASSERT_EQ(replay.read(frame, 0), ReadStatus::Frame);
+  EXPECT_DOUBLE_EQ(frame.deviceTime_s, 10.0);
+  ASSERT_TRUE(replay.seek(11.0));  // past the end
+  EXPECT_EQ(replay.read(frame, 0), ReadStatus::EndOfStream);
+  EXPECT_EQ(replay.seek(std::nan("")).code(), ErrorCode::InvalidArgument);
+}
+
+TEST(ReplaySeek, RealTimePaceRestartsAtTheSeekTarget) {
+  TempDir dir;
+  regular(10, 0.1).write(dir);
+  CameraReplay replay({dir.str(), true});
+  ASSERT_TRUE(replay.open());
+  ASSERT_TRUE(replay.start());
+  ASSERT_TRUE(replay.seek(10.8));
+  Frame frame;
+  const double start_s = monotonicNow_s();
+  ASSERT_EQ(replay.read(frame, 2000), ReadStatus::Frame);  // due at once, not 0.8 s later
+  EXPECT_LT(frame.hostMonotonic_s - start_s, 0.5);
+  ASSERT_EQ(replay.read(frame, 2000), ReadStatus::Frame);
+  EXPECT_DOUBLE_EQ(frame.deviceTime_s, 10.9);
+  EXPECT_GE(frame.hostMonotonic_s - start_s, 0.1 - 0.005);
+}
+
+}  // namespace
+}  // namespace armcap::hal

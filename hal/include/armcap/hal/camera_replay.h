@@ -40,8 +40,10 @@ class CameraReplay : public Camera {
   const CameraInfo& info() const override;
   /// Rewinds to the first frame and starts the clock of real-time playback.
   Status start() override;
-  /// Real time: waits until the next frame is due; returns Timeout when that is more than
-  /// timeout_ms away. As fast as possible: never waits, ignores timeout_ms.
+  /// Real time: waits until the next frame is due (start() time + its offset in the
+  /// recording); returns Timeout when that is more than timeout_ms away. A reader slower
+  /// than real time gets the late frames at once: replay never drops frames, unlike a live
+  /// camera. As fast as possible: never waits, ignores timeout_ms.
   ReadStatus read(Frame& frame, int timeout_ms) override;
   void stop() override;
   void close() override;
@@ -55,6 +57,10 @@ class CameraReplay : public Camera {
   std::size_t pairedFrameCount() const;
   /// Index of the next frame read() delivers (0 after start()).
   std::size_t position() const { return next_; }
+  /// While Streaming: the next read() delivers the first colour frame at or after time_s
+  /// (the recording's time base; past the end: EndOfStream). In real time the pace
+  /// restarts from that frame, due at once. Clears a read() Error.
+  Status seek(double time_s);
 
  private:
   enum class State { Closed, Open, Streaming };
@@ -65,7 +71,8 @@ class CameraReplay : public Camera {
   std::vector<FramePair> pairs_;
   std::size_t next_ = 0;
   uint64_t delivered_ = 0;
-  double hostStart_s_ = 0;  // host time at which the first frame is due (real time)
+  double hostStart_s_ = 0;      // host time at which frame paceOrigin_ is due (real time)
+  std::size_t paceOrigin_ = 0;  // the frame real-time pacing counts from (0, or a seek)
   Status error_;
 };
 
