@@ -7,6 +7,14 @@
 
 namespace armcap::algo {
 
+ResampleParams boundedByGapFill(const ResampleParams& resample, const GapFillParams& gapFill) {
+  // Nothing is invented across a gap longer than the gap-fill limit, by either stage.
+  ResampleParams bounded = resample;
+  bounded.maxInterval_periods =
+      std::min(resample.maxInterval_periods, static_cast<double>(gapFill.maxGap_samples));
+  return bounded;
+}
+
 ConditionedMarkers conditionMarkers(const std::vector<double>& times_s,
                                     const std::vector<std::vector<Vec3>>& markers,
                                     const SignalChainParams& params) {
@@ -31,10 +39,7 @@ ConditionedMarkers conditionMarkers(const std::vector<double>& times_s,
     lowPass =
         designButterworthLowPass(params.lowPass.order, params.lowPass.cutoff_Hz, out.grid.rate_Hz);
   }
-  // Nothing is invented across a gap longer than the gap-fill limit, by either stage.
-  ResampleParams resampleParams = params.resample;
-  resampleParams.maxInterval_periods = std::min(resampleParams.maxInterval_periods,
-                                                static_cast<double>(params.gapFill.maxGap_samples));
+  const ResampleParams resampleParams = boundedByGapFill(params.resample, params.gapFill);
   for (const std::vector<Vec3>& series : markers) {
     std::vector<Vec3> resampled = resample(times_s, series, out.grid, resampleParams);
     out.gapFill.push_back(fillGaps(gridTimes, resampled, params.gapFill));

@@ -85,6 +85,8 @@ TEST(SignalChain, LowerGapFillLimitAlsoLimitsLinearBridging) {
   ASSERT_EQ(out.gapFill[0].occlusions.size(), 1u);
   EXPECT_EQ(out.gapFill[0].occlusions[0].firstIndex, 21u);
   EXPECT_EQ(out.gapFill[0].occlusions[0].lastIndex, 22u);
+  EXPECT_DOUBLE_EQ(armcap::algo::boundedByGapFill({}, params.gapFill).maxInterval_periods, 2.0);
+  EXPECT_DOUBLE_EQ(armcap::algo::boundedByGapFill({}, {}).maxInterval_periods, 5.0);
 }
 
 TEST(SignalChain, MismatchedSizesThrow) {

@@ -167,12 +167,15 @@ struct ConditionedMarkers {
   std::vector<FilterReport> filter;        ///< one per marker
 };
 
+/// The resampling settings the chain really uses: maxInterval_periods lowered to
+/// gapFill.maxGap_samples when that is smaller, so that neither stage invents samples across
+/// a gap longer than the gap-fill limit. Call it when running the stages one by one.
+ResampleParams boundedByGapFill(const ResampleParams& resample, const GapFillParams& gapFill);
+
 /// Resamples every marker series (same input times) onto one grid spanning the first to the
 /// last input time where any marker is valid, fills short gaps and low-passes each marker.
-/// markers[m][i] is marker m at times_s[i]. Linear resampling never bridges more than
-/// min(resample.maxInterval_periods, gapFill.maxGap_samples) periods, so lowering the
-/// gap-fill limit also stops the resampler from inventing across such gaps.
-/// Throws std::invalid_argument on size mismatch.
+/// markers[m][i] is marker m at times_s[i]. Resampling uses boundedByGapFill(). Throws
+/// std::invalid_argument on size mismatch.
 ConditionedMarkers conditionMarkers(const std::vector<double>& times_s,
                                     const std::vector<std::vector<Vec3>>& markers,
                                     const SignalChainParams& params = {});
