@@ -1,4 +1,5 @@
 // armcapd: the appliance daemon (spec/cli.md, spec/daemon.md), and its offline helpers.
+#include <armcap/daemon/api_backend.h>
 #include <armcap/daemon/appliance.h>
 #include <armcap/daemon/config.h>
 #include <armcap/daemon/formats.h>
@@ -126,7 +127,7 @@ int main(int argc, char** argv) {
     }
     if (list) return listSessions(config);
     Appliance appliance(config, configPath);
-    return appliance.run();
+    return runApplianceWithApi(appliance, config);  // the REST API rides on its loop
   } catch (const ConfigError& e) {
     return fail(e.what());
   } catch (const std::exception& e) {

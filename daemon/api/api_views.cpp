@@ -1,0 +1,297 @@
+// JSON views of armcapd's status and database for the REST API, and its /metrics text.
+#include "api_views.h"
+
+#include <armcap/daemon/formats.h>
+
+#include <nlohmann/json.hpp>
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <sstream>
+
+namespace armcap::daemon::api {
+
+namespace {
+
+using json = nlohmann::json;
+
+// kinematics.md joint names, in the order of AngleRow::anglesDeg.
+constexpr const char* kJointNames[4] = {"shoulder_flexion", "shoulder_abduction",
+                                        "shoulder_rotation", "elbow_flexion"};
+
+// JSON has no NaN: a missing value is null.
+json number(double v) { return std::isfinite(v) ? json(v) : json(nullptr); }
+
+std::optional<json> parsedReport(Storage& storage, int64_t sessionId) {
+  const auto text = storage.resultFile(sessionId, "report.json");
+  if (!text) return std::nullopt;
+  json report = json::parse(*text, nullptr, /*allow_exceptions=*/false);
+  if (report.is_discarded()) return std::nullopt;
+  return report;
+}
+
+// The few figures a clinician scans in the list: is this session worth trusting?
+json qualitySummary(const json& report) {
+  json q = json::object();
+  const json input = report.value("input", json::object());
+  q["measured_rate_Hz"] = input.value("measured_rate_Hz", json(nullptr));
+  q["present_fraction"] = input.value("present_fraction", json::object());
+  const json ik = report.value("ik", json::object());
+  q["ik_status"] = ik.value("status", json(nullptr));
+  if (ik.contains("residuals_mm")) q["residuals_mm"] = ik["residuals_mm"];
+  if (ik.contains("samples") && ik.contains("estimated_samples") && ik["samples"].is_number() &&
+      ik["samples"].get<double>() > 0)
+    q["estimated_fraction"] = ik["estimated_samples"].get<double>() / ik["samples"].get<double>();
+  if (report.contains("tracking")) q["tracking"] = report["tracking"].value("markers", json());
+  return q;
+}
+
+json sessionMeta(const SessionInfo& s) {
+  json m = {{"id", s.id},
+            {"state", sessionStateName(s.state)},
+            {"started_at", s.startedAt},
+            {"duration_s", number(s.duration_s)},
+            {"samples", s.sampleCount},
+            {"end_reason", endReasonName(s.endReason)},
+            {"cut_short", s.cutShort},
+            {"camera", s.camera}};
+  if (!s.error.empty()) m["error"] = s.error;
+  return m;
+}
+
+// Peak |dθ/dt| of one joint by central differences (one-sided at the ends), skipping
+// samples whose neighbours were not estimated: the clinician's "peak velocity".
+double peakVelocityDegPerS(const std::vector<AngleRow>& rows, int joint) {
+  double peak = kMissing;
+  for (size_t i = 0; i < rows.size(); ++i) {
+    const size_t a = i == 0 ? 0 : i - 1;
+    const size_t b = i + 1 < rows.size() ? i + 1 : i;
+    if (a == b) continue;
+    const double da = rows[b].anglesDeg[joint] - rows[a].anglesDeg[joint];
+    const double dt = rows[b].time_s - rows[a].time_s;
+    if (!std::isfinite(da) || !(dt > 0)) continue;
+    const double v = std::fabs(da / dt);
+    if (!(peak >= v)) peak = v;
+  }
+  return peak;
+}
+
+json jointSummaries(Storage& storage, int64_t sessionId, const std::vector<AngleRow>& rows) {
+  json joints = json::array();
+  const std::vector<JointSummary> ranges = storage.jointSummary(sessionId);
+  for (int j = 0; j < 4; ++j) {
+    json entry = {{"joint", kJointNames[j]},
+                  {"min_deg", nullptr},
+                  {"max_deg", nullptr},
+                  {"range_deg", nullptr},
+                  {"peak_velocity_deg_s", number(peakVelocityDegPerS(rows, j))}};
+    for (const JointSummary& r : ranges)
+      if (r.joint == kJointNames[j]) {
+        entry["min_deg"] = number(r.min_deg);
+        entry["max_deg"] = number(r.max_deg);
+        entry["range_deg"] = number(r.range_deg);
+      }
+    joints.push_back(entry);
+  }
+  return joints;
+}
+
+// The hand marker's conditioned path (body frame, metres) from the stored markers.trc, the
+// same numbers the clinician downloads; null when the session has no result yet.
+json handPath(Storage& storage, int64_t sessionId) {
+  const auto trc = storage.resultFile(sessionId, "markers.trc");
+  if (!trc) return nullptr;
+  try {
+    std::istringstream in(*trc);
+    const MarkerTable table = readTrc(in, "markers.trc");
+    const size_t hand = table.indexOf("hand");
+    if (hand >= table.names.size()) return nullptr;
+    json x = json::array(), y = json::array(), z = json::array();
+    for (const algo::Vec3& p : table.positions_m[hand]) {
+      x.push_back(number(p.x));
+      y.push_back(number(p.y));
+      z.push_back(number(p.z));
+    }
+    return {{"time_s", table.time_s}, {"x", x}, {"y", y}, {"z", z}};
+  } catch (const std::exception&) {
+    return nullptr;  // a stored file we cannot read must not take the whole answer down
+  }
+}
+
+void appendMetric(std::string& out, const char* name, const char* type, const char* help) {
+  out += "# HELP ";
+  out += name;
+  out += ' ';
+  out += help;
+  out += "\n# TYPE ";
+  out += name;
+  out += ' ';
+  out += type;
+  out += '\n';
+}
+
+void appendSample(std::string& out, const std::string& name, double value) {
+  char buf[64];
+  std::snprintf(buf, sizeof buf, " %.9g\n", value);
+  out += name;
+  out += buf;
+}
+
+}  // namespace
+
+std::string errorJson(const std::string& error, const std::string& detail) {
+  return json{{"error", error}, {"detail", detail}}.dump();
+}
+
+std::string statusJson(const StatusSnapshot& s) {
+  json out = {
+      {"state", s.state},
+      {"fault", s.fault},
+      {"leds",
+       {{"ready", s.leds[0]},
+        {"recording", s.leds[1]},
+        {"processing", s.leds[2]},
+        {"fault", s.leds[3]}}},
+      {"queue", s.queue},
+      {"version", s.version},
+      {"uptime_s", s.uptime_s},
+      {"camera", {{"ok", s.cameraOk}, {"description", s.camera}}},
+      {"storage", {{"ok", s.storageOk}, {"error", s.storageError}}},
+      {"frames_captured", s.framesCaptured},
+      {"samples_dropped", s.samplesDropped},
+      {"session", nullptr},
+  };
+  if (s.sessionId != 0) out["session"] = {{"id", s.sessionId}, {"elapsed_s", s.sessionElapsed_s}};
+  return out.dump();
+}
+
+std::string sessionsJson(Storage& storage, double sinceUnix_s, int limit) {
+  json list = json::array();
+  for (const SessionInfo& s : storage.sessions(sinceUnix_s, limit)) {
+    json entry = sessionMeta(s);
+    const auto report = s.state == SessionState::Done ? parsedReport(storage, s.id) : std::nullopt;
+    entry["quality"] = report ? qualitySummary(*report) : json(nullptr);
+    list.push_back(entry);
+  }
+  return json{{"sessions", list}}.dump();
+}
+
+std::optional<std::string> sessionDetailJson(Storage& storage, int64_t sessionId) {
+  const auto session = storage.session(sessionId);
+  if (!session) return std::nullopt;
+  json out = {{"session", sessionMeta(*session)}};
+  if (const auto subject = storage.subject(session->subjectId))
+    out["session"]["subject"] = {{"side", subject->side},
+                                 {"upper_arm_length_m", subject->upperArmLength_m},
+                                 {"forearm_length_m", subject->forearmLength_m},
+                                 {"height_m", subject->height_m},
+                                 {"mass_kg", subject->mass_kg},
+                                 {"sex", subject->sex}};
+  const auto report = parsedReport(storage, sessionId);
+  out["report"] = report ? *report : json(nullptr);
+  out["quality"] = report ? qualitySummary(*report) : json(nullptr);
+
+  const std::vector<AngleRow> rows = storage.angles(sessionId);
+  out["joints"] = jointSummaries(storage, sessionId, rows);
+  json times = json::array();
+  json angles = json::object();
+  for (int j = 0; j < 4; ++j) angles[kJointNames[j]] = json::array();
+  for (const AngleRow& row : rows) {
+    times.push_back(row.time_s);
+    for (int j = 0; j < 4; ++j) angles[kJointNames[j]].push_back(number(row.anglesDeg[j]));
+  }
+  out["series"] = {
+      {"time_s", times}, {"angles_deg", angles}, {"hand_m", handPath(storage, sessionId)}};
+
+  json files = json::array();
+  for (const char* name : {"angles.csv", "angles.mot", "markers.trc", "report.json"})
+    if (storage.resultFile(sessionId, name)) files.push_back(name);
+  out["files"] = files;
+  return out.dump();
+}
+
+bool parseSessionId(const std::string& text, int64_t& id) {
+  if (text.empty() || text.size() > 18) return false;
+  int64_t value = 0;
+  for (char c : text) {
+    if (c < '0' || c > '9') return false;
+    value = value * 10 + (c - '0');
+  }
+  if (value <= 0) return false;
+  id = value;
+  return true;
+}
+
+bool parseLimit(const std::string& text, int& limit) {
+  int64_t value = 0;
+  if (!parseSessionId(text, value) || value > 1000) return false;
+  limit = static_cast<int>(value);
+  return true;
+}
+
+std::string metricsText(const StatusSnapshot& s, Storage& storage, const HttpCounters& http) {
+  std::string out;
+  appendMetric(out, "armcap_up", "gauge", "1 while armcapd runs");
+  appendSample(out, "armcap_up", 1);
+  appendMetric(out, "armcap_uptime_seconds", "gauge", "Seconds since armcapd started");
+  appendSample(out, "armcap_uptime_seconds", s.uptime_s);
+  appendMetric(out, "armcap_state", "gauge", "1 for the current appliance state");
+  for (const char* state : {"idle", "recording", "processing", "fault"})
+    appendSample(out, std::string("armcap_state{state=\"") + state + "\"}", s.state == state);
+  appendMetric(out, "armcap_frames_captured_total", "counter", "Frames the camera delivered");
+  appendSample(out, "armcap_frames_captured_total", static_cast<double>(s.framesCaptured));
+  appendMetric(out, "armcap_samples_dropped_total", "counter",
+               "Samples lost because the database writer queue was full");
+  appendSample(out, "armcap_samples_dropped_total", static_cast<double>(s.samplesDropped));
+  appendMetric(out, "armcap_camera_ok", "gauge", "1 while the camera streams");
+  appendSample(out, "armcap_camera_ok", s.cameraOk);
+  appendMetric(out, "armcap_storage_ok", "gauge", "1 while the database accepts writes");
+  appendSample(out, "armcap_storage_ok", s.storageOk);
+  appendMetric(out, "armcap_job_queue_length", "gauge", "Processing jobs queued or running");
+  appendSample(out, "armcap_job_queue_length", s.queue);
+
+  // Detection rates and job durations come from the reports of the newest processed sessions:
+  // the job's stage timings are what the nightly window has to fit.
+  appendMetric(out, "armcap_marker_present_fraction", "gauge",
+               "Fraction of frames each marker was seen in, newest processed session");
+  double jobSum_s = 0;
+  int jobCount = 0;
+  bool detectionWritten = false;
+  for (const SessionInfo& session : storage.sessions(0, 20)) {
+    if (session.state != SessionState::Done) continue;
+    const auto report = parsedReport(storage, session.id);
+    if (!report) continue;
+    if (!detectionWritten) {
+      const json present =
+          report->value("input", json::object()).value("present_fraction", json::object());
+      for (const auto& [marker, fraction] : present.items())
+        if (fraction.is_number())
+          appendSample(out, "armcap_marker_present_fraction{marker=\"" + marker + "\"}",
+                       fraction.get<double>());
+      detectionWritten = true;
+    }
+    double total_s = 0;
+    const json timings =
+        report->value("timings_s", json::object());  // kept alive: items() refers to it
+    for (const auto& [stage, seconds] : timings.items())
+      if (seconds.is_number()) total_s += seconds.get<double>();
+    jobSum_s += total_s;
+    ++jobCount;
+  }
+  appendMetric(out, "armcap_job_duration_seconds", "summary",
+               "Processing time of the newest (up to 20) processed sessions");
+  appendSample(out, "armcap_job_duration_seconds_sum", jobSum_s);
+  appendSample(out, "armcap_job_duration_seconds_count", jobCount);
+
+  appendMetric(out, "armcap_http_requests_total", "counter", "HTTP requests answered, by status");
+  for (const auto& [code, count] : http.requestsByStatus)
+    appendSample(out, "armcap_http_requests_total{code=\"" + std::to_string(code) + "\"}",
+                 static_cast<double>(count));
+  appendMetric(out, "armcap_http_unauthorized_total", "counter",
+               "Requests refused for a missing or wrong token");
+  appendSample(out, "armcap_http_unauthorized_total", static_cast<double>(http.unauthorized));
+  return out;
+}
+
+}  // namespace armcap::daemon::api

@@ -1,0 +1,44 @@
+// The API's answers as text: JSON views of the status and the database, Prometheus metrics.
+// Private to daemon/api; pure functions over values and one Storage connection.
+#pragma once
+
+#include <armcap/daemon/appliance.h>
+#include <armcap/daemon/storage.h>
+
+#include <cstdint>
+#include <map>
+#include <optional>
+#include <string>
+
+namespace armcap::daemon::api {
+
+/// {"error": error, "detail": detail} (spec/daemon.md "Errors").
+std::string errorJson(const std::string& error, const std::string& detail);
+
+/// GET /api/v1/status.
+std::string statusJson(const StatusSnapshot& status);
+
+/// GET /api/v1/sessions: newest first, each with its quality summary from report.json.
+std::string sessionsJson(Storage& storage, double sinceUnix_s, int limit);
+
+/// GET /api/v1/sessions/{id}: metadata, report, per-joint summary (range of motion and peak
+/// velocity) and the series the dashboard plots (angles and the hand's path). nullopt when
+/// the session does not exist.
+std::optional<std::string> sessionDetailJson(Storage& storage, int64_t sessionId);
+
+/// A positive decimal session id ("12"); false for anything else.
+bool parseSessionId(const std::string& text, int64_t& id);
+
+/// A limit in [1, 1000] written as a plain decimal integer; false otherwise.
+bool parseLimit(const std::string& text, int& limit);
+
+/// Counters the server keeps for /metrics.
+struct HttpCounters {
+  std::map<int, uint64_t> requestsByStatus;  ///< HTTP status -> requests answered
+  uint64_t unauthorized = 0;
+};
+
+/// GET /metrics: Prometheus text exposition format 0.0.4.
+std::string metricsText(const StatusSnapshot& status, Storage& storage, const HttpCounters& http);
+
+}  // namespace armcap::daemon::api

@@ -1,0 +1,285 @@
+// armcapd's dashboard: talks to /api/v1 with the bearer token and draws its own SVG plots.
+// No libraries (the kiosk may be offline). The token comes from #token=... once, then
+// localStorage; #session=ID selects a session and #download=NAME fetches one of its files
+// (the headless-browser test uses both).
+"use strict";
+
+const JOINTS = ["shoulder_flexion", "shoulder_abduction", "shoulder_rotation", "elbow_flexion"];
+const SVG_NS = "http://www.w3.org/2000/svg";
+const fragment = new URLSearchParams(location.hash.replace(/^#/, ""));
+let token = fragment.get("token") || localStorage.getItem("armcap.token") || "";
+if (fragment.get("token")) localStorage.setItem("armcap.token", token);
+let selectedId = fragment.get("session") ? Number(fragment.get("session")) : null;
+let autoDownload = fragment.get("download");
+
+const $ = (id) => document.getElementById(id);
+
+function say(text) { $("message").textContent = text || ""; }
+
+function el(tag, attrs, text) {
+  const node = tag.startsWith("svg:") ? document.createElementNS(SVG_NS, tag.slice(4))
+                                      : document.createElement(tag);
+  for (const [k, v] of Object.entries(attrs || {})) node.setAttribute(k, v);
+  if (text !== undefined) node.textContent = text;
+  return node;
+}
+
+async function api(path, options) {
+  const opts = Object.assign({ headers: {} }, options || {});
+  opts.headers.Authorization = "Bearer " + token;
+  const res = await fetch(path, opts);
+  if (res.status === 401) {
+    $("login").hidden = false;
+    throw new Error("the API token is missing or wrong");
+  }
+  if (!res.ok) {
+    let detail = res.statusText;
+    try { const body = await res.json(); detail = body.error + ": " + body.detail; } catch (e) {}
+    throw new Error(detail);
+  }
+  return res;
+}
+
+const fmt = (v, digits) => (v === null || v === undefined || Number.isNaN(v)) ? "–"
+                                                                               : Number(v).toFixed(digits);
+
+async function refreshStatus() {
+  try {
+    const s = await (await api("/api/v1/status")).json();
+    const box = $("status");
+    box.textContent = "";
+    box.append(el("span", { class: "state " + s.state }, s.state));
+    let text = " camera " + (s.camera.ok ? "ok" : "missing") + " · " + s.queue + " queued · " +
+               "v" + s.version;
+    if (s.session) text += " · session " + s.session.id + " " + fmt(s.session.elapsed_s, 0) + " s";
+    if (s.fault) text += " · " + s.fault;
+    box.append(document.createTextNode(text));
+  } catch (e) { say(e.message); }
+}
+
+async function refreshSessions() {
+  let list;
+  try { list = (await (await api("/api/v1/sessions?limit=200")).json()).sessions; }
+  catch (e) { say(e.message); return; }
+  const body = $("sessions").querySelector("tbody");
+  body.textContent = "";
+  for (const s of list) {
+    const row = el("tr", { "data-id": s.id, class: "session" + (s.id === selectedId ? " selected" : "") });
+    const q = s.quality;
+    row.append(el("td", {}, s.id), el("td", {}, s.started_at.replace("T", " ").replace("Z", "")),
+               el("td", {}, fmt(s.duration_s, 1) + " s"), el("td", {}, s.state),
+               el("td", {}, q && q.estimated_fraction !== undefined ? fmt(100 * q.estimated_fraction, 0) + " %" : "–"));
+    row.addEventListener("click", () => selectSession(s.id));
+    body.append(row);
+  }
+  if (selectedId === null) {
+    const done = list.find((s) => s.state === "done");
+    if (done) selectSession(done.id);
+  }
+}
+
+// Nice round tick spacing covering [lo, hi] with about n ticks.
+function ticks(lo, hi, n) {
+  const span = hi - lo || 1;
+  const raw = span / n, mag = Math.pow(10, Math.floor(Math.log10(raw)));
+  const step = [1, 2, 5, 10].map((m) => m * mag).find((s) => s >= raw);
+  const out = [];
+  for (let v = Math.ceil(lo / step) * step; v <= hi + 1e-9; v += step) out.push(+v.toFixed(10));
+  return out;
+}
+
+function extent(arrays) {
+  let lo = Infinity, hi = -Infinity;
+  for (const a of arrays) for (const v of a) if (v !== null) { lo = Math.min(lo, v); hi = Math.max(hi, v); }
+  return lo <= hi ? [lo, hi] : [0, 1];
+}
+
+// A polyline through finite points; a null (not estimated) sample breaks the line.
+function pathData(xs, ys, sx, sy) {
+  let d = "", pen = false;
+  for (let i = 0; i < xs.length; ++i) {
+    if (xs[i] === null || ys[i] === null) { pen = false; continue; }
+    d += (pen ? "L" : "M") + sx(xs[i]).toFixed(1) + "," + sy(ys[i]).toFixed(1);
+    pen = true;
+  }
+  return d || "M0,0";
+}
+
+function frame(svg, x0, y0, w, h, xr, yr, xlabel) {
+  const sx = (v) => x0 + (v - xr[0]) / (xr[1] - xr[0] || 1) * w;
+  const sy = (v) => y0 + h - (v - yr[0]) / (yr[1] - yr[0] || 1) * h;
+  for (const t of ticks(yr[0], yr[1], 6)) {
+    svg.append(el("svg:line", { class: "grid", x1: x0, x2: x0 + w, y1: sy(t), y2: sy(t) }));
+    svg.append(el("svg:text", { class: "tick", x: x0 - 6, y: sy(t) + 4, "text-anchor": "end" }, t));
+  }
+  for (const t of ticks(xr[0], xr[1], 8)) {
+    svg.append(el("svg:line", { class: "grid", x1: sx(t), x2: sx(t), y1: y0, y2: y0 + h }));
+    svg.append(el("svg:text", { class: "tick", x: sx(t), y: y0 + h + 14, "text-anchor": "middle" }, t));
+  }
+  svg.append(el("svg:rect", { class: "axis", x: x0, y: y0, width: w, height: h }));
+  svg.append(el("svg:text", { class: "tick", x: x0 + w / 2, y: y0 + h + 30, "text-anchor": "middle" }, xlabel));
+  return [sx, sy];
+}
+
+function plotAngles(series) {
+  const box = $("angle-plot");
+  box.textContent = "";
+  const W = 900, H = 320;
+  const svg = el("svg:svg", { viewBox: `0 0 ${W} ${H}`, role: "img", "aria-label": "joint angles" });
+  const t = series.time_s;
+  const ys = JOINTS.map((j) => series.angles_deg[j]);
+  const [sx, sy] = frame(svg, 50, 10, W - 70, H - 50, extent([t]), extent(ys), "time (s)");
+  JOINTS.forEach((j, k) => svg.append(el("svg:path", { class: `trace j${k}`, "data-joint": j, d: pathData(t, ys[k], sx, sy) })));
+  box.append(svg);
+  const legend = $("legend");
+  legend.textContent = "";
+  JOINTS.forEach((j, k) => {
+    const item = el("span", {});
+    item.append(el("span", { class: `swatch j${k}` }), document.createTextNode(j.replace("_", " ")));
+    legend.append(item);
+  });
+}
+
+// Two views of the hand marker: side (X forward, Y up) and front (Z lateral, Y up), each
+// with equal scales on both axes so the path's shape is true.
+function plotHand(hand) {
+  const box = $("hand-plot");
+  box.textContent = "";
+  if (!hand) { box.textContent = "no processed markers yet"; return; }
+  const W = 860, H = 360, size = 300;
+  const svg = el("svg:svg", { viewBox: `0 0 ${W} ${H}`, role: "img", "aria-label": "hand path" });
+  const views = [["x", "y", "side view: X forward (m)"], ["z", "y", "front view: Z lateral (m)"]];
+  views.forEach(([a, b, label], k) => {
+    const ra = extent([hand[a]]), rb = extent([hand[b]]);
+    const span = Math.max(ra[1] - ra[0], rb[1] - rb[0]) || 1;
+    const ca = (ra[0] + ra[1]) / 2, cb = (rb[0] + rb[1]) / 2;
+    const [sx, sy] = frame(svg, 60 + k * 420, 10, size, size, [ca - span / 2, ca + span / 2],
+                           [cb - span / 2, cb + span / 2], label);
+    svg.append(el("svg:path", { class: "hand-path", d: pathData(hand[a], hand[b], sx, sy) }));
+  });
+  box.append(svg);
+}
+
+function definition(list, term, value) {
+  list.append(el("dt", {}, term), el("dd", {}, value));
+}
+
+async function download(id, name, link) {
+  try {
+    const res = await api(`/api/v1/sessions/${id}/${name}`);
+    const blob = await res.blob();
+    const text = await blob.text();
+    link.href = URL.createObjectURL(blob);
+    link.download = `session-${id}-${name}`;
+    link.dataset.bytes = blob.size;
+    link.dataset.firstLine = text.split("\n")[0];
+    link.classList.add("downloaded");
+    say(`downloaded ${name} (${blob.size} bytes)`);
+    return true;
+  } catch (e) { say(e.message); return false; }
+}
+
+function renderDetail(d) {
+  const s = d.session;
+  $("detail").hidden = false;
+  $("detail").dataset.session = s.id;
+  $("detail-title").textContent = `Session ${s.id} — ${s.state}`;
+  const meta = $("meta");
+  meta.textContent = "";
+  definition(meta, "started", s.started_at);
+  definition(meta, "duration", fmt(s.duration_s, 1) + " s (" + s.samples + " samples)");
+  definition(meta, "ended by", s.end_reason + (s.cut_short ? " (cut short)" : ""));
+  if (s.subject) definition(meta, "subject", `${s.subject.side} arm, ${s.subject.height_m} m, ${s.subject.mass_kg} kg`);
+  if (s.error) definition(meta, "error", s.error);
+
+  const downloads = $("downloads");
+  downloads.textContent = "";
+  for (const name of d.files) {
+    const link = el("a", { href: "#", id: "download-" + name, class: "download" }, name);
+    link.addEventListener("click", async (ev) => {
+      if (link.classList.contains("downloaded")) return;  // the blob link itself saves
+      ev.preventDefault();
+      if (await download(s.id, name, link)) link.click();
+    });
+    downloads.append(link);
+  }
+
+  if (d.series.time_s.length) plotAngles(d.series);
+  else $("angle-plot").textContent = "no angles yet (the session is " + s.state + ")";
+  plotHand(d.series.hand_m);
+
+  const joints = $("joints").querySelector("tbody");
+  joints.textContent = "";
+  for (const j of d.joints) {
+    const r = el("tr", { class: "joint" });
+    r.append(el("td", {}, j.joint), el("td", {}, fmt(j.min_deg, 1)), el("td", {}, fmt(j.max_deg, 1)),
+             el("td", {}, fmt(j.range_deg, 1)), el("td", {}, fmt(j.peak_velocity_deg_s, 0)));
+    joints.append(r);
+  }
+
+  const quality = $("quality");
+  quality.textContent = "";
+  const q = d.quality;
+  if (q) {
+    definition(quality, "frame rate", fmt(q.measured_rate_Hz, 1) + " Hz");
+    for (const [m, f] of Object.entries(q.present_fraction || {}))
+      definition(quality, m + " present", fmt(100 * f, 1) + " %");
+    if (q.estimated_fraction !== undefined) definition(quality, "samples estimated", fmt(100 * q.estimated_fraction, 1) + " %");
+    if (q.residuals_mm) definition(quality, "hand residual", fmt(q.residuals_mm.hand.rms, 1) + " mm RMS");
+    definition(quality, "IK status", q.ik_status || "–");
+  } else {
+    definition(quality, "quality", "available once the session is processed");
+  }
+}
+
+async function selectSession(id) {
+  selectedId = id;
+  for (const row of document.querySelectorAll("#sessions tbody tr"))
+    row.classList.toggle("selected", Number(row.dataset.id) === id);
+  try {
+    renderDetail(await (await api(`/api/v1/sessions/${id}`)).json());
+    if (autoDownload) {
+      const name = autoDownload;
+      autoDownload = null;
+      const link = $("download-" + name);
+      if (link) await download(id, name, link);
+      else say("no " + name + " for session " + id);
+    }
+  } catch (e) { say(e.message); }
+}
+
+async function command(path, method, confirmText) {
+  if (confirmText && !confirm(confirmText)) return;
+  try {
+    const res = await api(path, { method: method || "POST" });
+    say(res.status === 204 ? "done" : JSON.stringify(await res.json()));
+  } catch (e) { say(e.message); }
+  refreshStatus();
+  refreshSessions();
+}
+
+$("token-form").addEventListener("submit", (ev) => {
+  ev.preventDefault();
+  token = $("token").value.trim();
+  localStorage.setItem("armcap.token", token);
+  $("login").hidden = true;
+  say("");
+  refreshStatus();
+  refreshSessions();
+});
+$("start").addEventListener("click", () => command("/api/v1/sessions/start"));
+$("stop").addEventListener("click", () => command("/api/v1/sessions/stop"));
+$("process").addEventListener("click", () => command(`/api/v1/sessions/${selectedId}/process`));
+$("delete").addEventListener("click", async () => {
+  const id = selectedId;
+  await command(`/api/v1/sessions/${id}`, "DELETE", `Delete session ${id} and all its results?`);
+  selectedId = null;
+  $("detail").hidden = true;
+});
+
+if (!token) $("login").hidden = false;
+if (selectedId !== null) selectSession(selectedId);
+refreshStatus();
+refreshSessions();
+setInterval(refreshStatus, 2000);
+setInterval(refreshSessions, 10000);

@@ -1,0 +1,28 @@
+// armcapd's side of the REST API: the ApiBackend over the Appliance, and running both.
+#pragma once
+
+#include <armcap/daemon/api_server.h>
+#include <armcap/daemon/appliance.h>
+#include <armcap/daemon/config.h>
+
+#include <memory>
+#include <string>
+
+namespace armcap::daemon {
+
+/// Commands go to the appliance's event loop (start/stop/process as the button would, delete
+/// on the loop so it cannot race a session starting); status is the appliance's snapshot.
+/// databasePath: the loop-thread connection delete uses, opened on first use.
+std::unique_ptr<ApiBackend> makeApplianceApiBackend(Appliance& appliance, std::string databasePath);
+
+/// [api] of the configuration as server settings.
+ApiSettings apiSettingsFrom(const DaemonConfig& config);
+
+/// Runs the appliance with its REST API. Init in order: the server starts as the first
+/// command of the event loop, so after storage and the loop exist, with the loop thread's
+/// signal mask (SIGTERM reaches only the signalfd) and before READY=1 (which follows the
+/// camera's first word, posted later). Tear down in reverse: the server stops after the
+/// loop returns. Returns the appliance's exit code, or 1 when the API could not start.
+int runApplianceWithApi(Appliance& appliance, const DaemonConfig& config);
+
+}  // namespace armcap::daemon

@@ -1,0 +1,118 @@
+// armcapd's REST API and dashboard (spec/daemon.md "REST"): the server and what it needs.
+//
+// No httplib or json type appears here: the server lives behind a pimpl in daemon/api.
+// Handlers never touch daemon state: commands go to an ApiBackend that posts them to the
+// daemon's event loop, and reads go to the database through connections of the API's own.
+#pragma once
+
+#include <armcap/daemon/appliance.h>
+
+#include <cstdint>
+#include <functional>
+#include <memory>
+#include <stdexcept>
+#include <string>
+
+namespace armcap::daemon {
+
+/// A server that cannot start (bad listen address, port in use, unreadable TLS files,
+/// token file that cannot be created): what() is one line naming what failed.
+class ApiError : public std::runtime_error {
+ public:
+  using std::runtime_error::runtime_error;
+};
+
+/// How a command posted to the daemon ended; the server maps it onto an HTTP status.
+enum class CommandOutcome {
+  Accepted,     ///< 200 / 201 / 202 / 204 by endpoint
+  NotFound,     ///< 404: no such session
+  Conflict,     ///< 409: does not apply now (reason says why)
+  Unavailable,  ///< 503: the daemon did not answer in time, or is stopping
+};
+
+struct CommandReply {
+  CommandOutcome outcome = CommandOutcome::Accepted;
+  std::string reason;     ///< why not, for the error body's "detail"
+  int64_t sessionId = 0;  ///< the session started / stopped / queued / deleted
+};
+using CommandReplyFn = std::function<void(const CommandReply&)>;
+
+/// The daemon as the API sees it. Implemented over Appliance by armcapd
+/// (daemon/armcapd/api_backend.cpp) and by fakes in tests.
+///
+/// Threads: every function is called from an HTTP worker thread; the reply functions may
+/// be called from any thread (the daemon's loop), once, possibly after the server gave up
+/// waiting (they must stay safe to call then).
+class ApiBackend {
+ public:
+  virtual ~ApiBackend() = default;
+  /// A consistent copy of the daemon's status (never blocks on capture).
+  virtual StatusSnapshot status() = 0;
+  /// Same effect as the button: start / stop a session.
+  virtual void startSession(CommandReplyFn reply) = 0;
+  virtual void stopSession(CommandReplyFn reply) = 0;
+  /// Queue a stored session now, bypassing the nightly window.
+  virtual void processSession(int64_t sessionId, CommandReplyFn reply) = 0;
+  /// Delete a session and all derived data; Conflict while it records or is processed.
+  virtual void deleteSession(int64_t sessionId, CommandReplyFn reply) = 0;
+};
+
+/// [api] of spec/daemon.md plus the limits the server enforces.
+struct ApiSettings {
+  std::string listen = "127.0.0.1:8080";     ///< "ADDRESS:PORT"; port 0 picks a free port
+  std::string stateDir = "/var/lib/armcap";  ///< api.port and the default api.token go here
+  std::string databasePath;                  ///< armcap.db; "" = STATE_DIR/armcap.db
+  std::string tokenFile;  ///< "" = STATE_DIR/api.token (created 0600 at first start)
+  std::string token;      ///< non-empty: use this token instead of any file (tests)
+  std::string tlsCert;    ///< PEM certificate; with tlsKey: HTTPS
+  std::string tlsKey;     ///< PEM private key
+  int threads = 4;        ///< HTTP worker threads (the API must not compete with capture)
+  size_t maxBody_bytes = 64 * 1024;  ///< larger request bodies get 413
+  double commandTimeout_s = 5.0;     ///< wait this long for the daemon loop's answer (503)
+  double readTimeout_s = 5.0;        ///< socket read/write timeouts
+};
+
+/// The HTTP(S) server: routes of spec/daemon.md, Bearer-token authentication (all but
+/// /healthz), the dashboard at "/", Prometheus metrics at /metrics.
+///
+/// Threads: construct, start() and stop() on one thread (the daemon's main/loop thread);
+/// requests are served on `threads` workers plus one accept thread.
+class ApiServer {
+ public:
+  /// backend must outlive the server.
+  ApiServer(ApiSettings settings, ApiBackend& backend);
+  ~ApiServer();  ///< stop()s
+  ApiServer(const ApiServer&) = delete;
+  ApiServer& operator=(const ApiServer&) = delete;
+
+  /// Loads or creates the token, binds, writes STATE_DIR/api.port and starts serving.
+  /// Returns once the socket accepts connections. Throws ApiError.
+  void start();
+  /// Stops accepting, ends waits for the daemon (503) and joins the threads. Idempotent.
+  void stop();
+
+  /// The bound port (after start; the chosen one when the configured port was 0).
+  int port() const;
+  bool tls() const;
+  /// "http://127.0.0.1:PORT" or "https://..." (after start).
+  std::string url() const;
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+/// The API token: loaded from path, or (file absent) 32 random bytes from getrandom() as
+/// 64 hex digits written to a new 0600 file. Throws ApiError when neither works, or the
+/// file holds fewer than 16 characters.
+std::string loadOrCreateApiToken(const std::string& path);
+
+/// Equality in time independent of where a and b differ (no early exit on the first
+/// mismatching byte), so a network client cannot guess the token byte by byte.
+bool constantTimeEquals(const std::string& a, const std::string& b);
+
+/// "2026-12-12T07:01:02Z", "2026-12-12T07:01:02.5+01:00", "2026-12-12" (UTC midnight) as
+/// Unix seconds; false for anything else (the API answers 400).
+bool parseIso8601(const std::string& text, double& unix_s);
+
+}  // namespace armcap::daemon
