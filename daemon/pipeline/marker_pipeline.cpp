@@ -51,6 +51,8 @@ MarkerPipeline::MarkerPipeline(const hal::CameraInfo& camera,
 }
 
 MarkerPipeline::~MarkerPipeline() = default;
+MarkerPipeline::MarkerPipeline(MarkerPipeline&&) noexcept = default;
+MarkerPipeline& MarkerPipeline::operator=(MarkerPipeline&&) noexcept = default;
 
 MarkerSample MarkerPipeline::process(const hal::Frame& frame) {
   State& st = *state_;

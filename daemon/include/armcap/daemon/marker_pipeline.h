@@ -83,6 +83,8 @@ class MarkerPipeline {
   /// whose intrinsics are not positive.
   MarkerPipeline(const hal::CameraInfo& camera, const MarkerPipelineSettings& settings);
   ~MarkerPipeline();
+  MarkerPipeline(MarkerPipeline&&) noexcept;
+  MarkerPipeline& operator=(MarkerPipeline&&) noexcept;
 
   /// One frame. Throws std::invalid_argument when its size differs from the camera's or its
   /// buffers are shorter than its size says.

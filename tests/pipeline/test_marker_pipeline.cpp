@@ -1,0 +1,125 @@
+// MarkerPipeline on the simulated Kinect (every sensor flaw on) against its ground truth:
+// how often each marker is located, 3D accuracy per depth-sampling method, body frame.
+#include <armcap/daemon/camera_factory.h>
+#include <armcap/daemon/marker_pipeline.h>
+#include <armcap/hal/camera_sim.h>
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstdio>
+#include <stdexcept>
+#include <vector>
+
+namespace armcap {
+namespace {
+
+using algo::Vec3;
+
+double distance(const Vec3& a, const Vec3& b) {
+  return std::sqrt((a.x - b.x) * (a.x - b.x) + (a.y - b.y) * (a.y - b.y) +
+                   (a.z - b.z) * (a.z - b.z));
+}
+
+struct MethodStats {
+  std::array<double, 3> sum2{};
+  std::array<int, 3> located{}, with3d{};
+  std::vector<double> relativeError_m;  // |(elbow - shoulder) - truth|, body frame
+  double rms(int i) const { return std::sqrt(sum2[i] / std::max(1, with3d[i])); }
+};
+
+TEST(MarkerPipelineSim, LocatesMarkersAndRobustPlaneDepthBeatsThePaperRule) {
+  daemon::SimCameraSettings sim;
+  sim.subject = 2;
+  sim.trial = 1;
+  sim.seed = 11;
+  const std::shared_ptr<daemon::ProtocolScene> scene = daemon::makeProtocolScene(sim);
+  hal::CameraSimSettings cameraSettings;
+  cameraSettings.scene = scene;
+  cameraSettings.seed = sim.seed;
+  cameraSettings.duration_s = 8.0;  // rest, then the first reaches
+  hal::CameraSim camera(cameraSettings);
+  ASSERT_TRUE(camera.open().isOk());
+  ASSERT_TRUE(camera.start().isOk());
+
+  const algo::DepthSampling methods[3] = {algo::DepthSampling::RobustPlane,
+                                          algo::DepthSampling::QuadMedian,
+                                          algo::DepthSampling::PaperCentre3x3};
+  std::vector<daemon::MarkerPipeline> pipelines;
+  pipelines.reserve(3);
+  for (algo::DepthSampling m : methods) {
+    daemon::MarkerPipelineSettings settings;
+    settings.depth.sampling = m;
+    pipelines.emplace_back(camera.info(), settings);
+  }
+  ASSERT_TRUE(camera.info().bodyFromCamera.has_value());
+  algo::Mat3 bodyFromCamera;
+  std::copy(camera.info().bodyFromCamera->begin(), camera.info().bodyFromCamera->end(),
+            bodyFromCamera.begin());
+
+  std::array<MethodStats, 3> stats;
+  int frames = 0;
+  hal::Frame frame;
+  while (camera.read(frame, 1000) == hal::ReadStatus::Frame) {
+    const daemon::SimTruth truth = scene->truthAt(camera.lastSceneTime_s());
+    const std::array<Vec3, 3> truthCamera = {truth.shoulder, truth.elbow, truth.hand};
+    const auto truthBody = algo::toBodyRelativeToShoulder(bodyFromCamera, truthCamera);
+    ++frames;
+    for (int k = 0; k < 3; ++k) {
+      const daemon::MarkerSample s = pipelines[k].process(frame);
+      for (int i = 0; i < 3; ++i) {
+        if (s.state[i] != algo::MarkerState::Lost) ++stats[k].located[i];
+        if (algo::isMissing(s.camera_m[i])) continue;
+        ++stats[k].with3d[i];
+        stats[k].sum2[i] += std::pow(distance(s.camera_m[i], truthCamera[i]), 2);
+      }
+      if (!algo::isMissing(s.body_m[algo::kElbow]))
+        stats[k].relativeError_m.push_back(
+            distance(s.body_m[algo::kElbow], truthBody[algo::kElbow]));
+    }
+  }
+  ASSERT_GT(frames, 200);
+  for (int k = 0; k < 3; ++k) {
+    std::printf("%-7s", algo::toString(methods[k]));
+    for (int i = 0; i < 3; ++i)
+      std::printf("  %s located %.3f with 3D %.3f RMS %.1f mm", algo::kMarkerNames[i],
+                  double(stats[k].located[i]) / frames, double(stats[k].with3d[i]) / frames,
+                  1e3 * stats[k].rms(i));
+    std::printf("\n");
+  }
+  const MethodStats& plane = stats[0];
+  const MethodStats& paper = stats[2];
+  for (int i = 0; i < 3; ++i) {
+    EXPECT_GE(double(plane.located[i]) / frames, 0.9) << algo::kMarkerNames[i];
+    EXPECT_LT(plane.rms(i), 0.006) << algo::kMarkerNames[i];
+  }
+  // The robust plane over the quad beats the paper's centre pixel / 3x3 rule. Measured
+  // (subject 2, trial 1, 8 s): plane 2.8 / 2.2 / 2.8 mm RMS (shoulder / elbow / hand),
+  // median 3.7 / 3.3 / 3.8 mm, paper 4.0 / 4.0 / 4.8 mm.
+  double planeSum = 0, paperSum = 0;
+  for (int i = 0; i < 3; ++i) {
+    planeSum += plane.rms(i);
+    paperSum += paper.rms(i);
+  }
+  EXPECT_LT(planeSum, 0.8 * paperSum);
+}
+
+TEST(MarkerPipelineSim, WrongFrameSizeIsRejected) {
+  hal::CameraInfo info;
+  daemon::MarkerPipeline pipeline(info, daemon::MarkerPipelineSettings{});
+  hal::Frame frame;
+  frame.width = 320;
+  frame.height = 240;
+  frame.colorBgr.resize(320 * 240 * 3);
+  EXPECT_THROW(pipeline.process(frame), std::invalid_argument);
+  frame.width = 640;
+  frame.height = 480;
+  EXPECT_THROW(pipeline.process(frame), std::invalid_argument);  // buffer too short
+  hal::CameraInfo bad;
+  bad.intrinsics.fx = 0;
+  EXPECT_THROW(daemon::MarkerPipeline(bad, daemon::MarkerPipelineSettings{}),
+               std::invalid_argument);
+}
+
+}  // namespace
+}  // namespace armcap
