@@ -3,3 +3,4 @@ armcap_test(test_ik_roundtrip SOURCES test_ik_roundtrip.cpp LIBS algo_ik LABELS 
 armcap_test(test_ik_windowed SOURCES test_ik_windowed.cpp LIBS algo_ik LABELS unit TIMEOUT 300)
 armcap_test(test_ik_occlusion SOURCES test_ik_occlusion.cpp LIBS algo_ik LABELS unit TIMEOUT 120)
 armcap_test(test_ik_constraints SOURCES test_ik_constraints.cpp LIBS algo_ik LABELS unit TIMEOUT 120)
+armcap_test(test_ik_vicon SOURCES test_ik_vicon.cpp LIBS daemon_pipeline daemon_formats LABELS golden TIMEOUT 120)
