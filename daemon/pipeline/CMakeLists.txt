@@ -15,6 +15,11 @@ armcap_library(daemon_pipeline ROOT ${ARMCAP_DAEMON_INCLUDE}
 if(ARMCAP_WITH_OPENNI2)
   target_compile_definitions(daemon_pipeline PRIVATE ARMCAP_HAVE_OPENNI2=1)
 endif()
+# openni2: the freenect backend (Kinect for Xbox 360), when libfreenect is built in.
+if(ARMCAP_WITH_FREENECT)
+  target_link_libraries(daemon_pipeline PUBLIC hal_freenect)
+  target_compile_definitions(daemon_pipeline PRIVATE ARMCAP_HAVE_FREENECT=1)
+endif()
 # ik: the trajectory stage joins the signal chain, the IK and the file formats.
 target_link_libraries(daemon_pipeline PUBLIC algo_ik algo_signal daemon_formats
                       PRIVATE daemon_version nlohmann_json::nlohmann_json)

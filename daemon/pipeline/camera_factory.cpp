@@ -6,7 +6,11 @@
 #if ARMCAP_HAVE_OPENNI2
 #include <armcap/hal/camera_openni2.h>
 #endif
+#if ARMCAP_HAVE_FREENECT
+#include <armcap/hal/camera_freenect.h>
+#endif
 
+#include <cctype>
 #include <stdexcept>
 
 namespace armcap::daemon {
@@ -20,7 +24,11 @@ std::vector<CameraBackendEntry> cameraBackends() {
 #else
   list.push_back({"openni2", false, "OpenNI2 was not found at build time"});
 #endif
-  list.push_back({"freenect", false, "the freenect backend is not part of this build"});
+#if ARMCAP_HAVE_FREENECT
+  list.push_back({"freenect", true, "Kinect for Xbox 360 through libfreenect"});
+#else
+  list.push_back({"freenect", false, "libfreenect was not found at build time"});
+#endif
   return list;
 }
 
@@ -34,6 +42,17 @@ std::shared_ptr<ProtocolScene> makeProtocolScene(const SimCameraSettings& sim) {
   scene.occlusions = sim.occlusions;
   return std::make_shared<ProtocolScene>(scene);
 }
+
+namespace {
+// Same rule as hal::isOniFilePath, here too when the openni2 backend is not built.
+bool isOniPath(const std::string& path) {
+  if (path.rfind("file://", 0) == 0) return true;
+  if (path.size() < 4) return false;
+  std::string ext = path.substr(path.size() - 4);
+  for (char& c : ext) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+  return ext == ".oni";
+}
+}  // namespace
 
 hal::Result<std::unique_ptr<hal::Camera>> makeCamera(const CameraSettings& settings) {
   using hal::ErrorCode;
@@ -57,6 +76,20 @@ hal::Result<std::unique_ptr<hal::Camera>> makeCamera(const CameraSettings& setti
     sim.controlFifo = settings.sim.controlFifo;
     return std::unique_ptr<hal::Camera>(std::make_unique<hal::CameraSim>(std::move(sim)));
   }
+  // An .oni path is a recording too, but OpenNI2's: the openni2 backend plays it
+  // (`armcap process FILE.oni`, or [camera] backend = "replay", path = "FILE.oni").
+  if (name == "replay" && isOniPath(settings.replay.path)) {
+#if ARMCAP_HAVE_OPENNI2
+    hal::CameraOpenNI2Config config;
+    config.uri = settings.replay.path;
+    return std::unique_ptr<hal::Camera>(std::make_unique<hal::CameraOpenNI2>(std::move(config)));
+#else
+    const std::string why =
+        " is an OpenNI2 recording, but this armcap has no openni2 backend "
+        "(OpenNI2 was not found at build time)";
+    return hal::Status{ErrorCode::Unsupported, settings.replay.path + why};
+#endif
+  }
   if (name == "replay") {
     if (settings.replay.path.empty())
       return hal::Status{ErrorCode::InvalidArgument,
@@ -75,6 +108,10 @@ hal::Result<std::unique_ptr<hal::Camera>> makeCamera(const CameraSettings& setti
       config.serial = settings.openni2.serial;
       return std::unique_ptr<hal::Camera>(std::make_unique<hal::CameraOpenNI2>(std::move(config)));
     }
+#endif
+#if ARMCAP_HAVE_FREENECT
+    if (name == "freenect")
+      return std::unique_ptr<hal::Camera>(std::make_unique<hal::CameraFreenect>());
 #endif
     return hal::Status{
         ErrorCode::Unsupported,

@@ -32,6 +32,11 @@ if(ARMCAP_WITH_OPENNI2)
               LABELS unit)
   target_include_directories(openni2_support_test PRIVATE ${PROJECT_SOURCE_DIR}/hal/openni2)
 
+  # `armcap cameras` on the virtual camera: the real binary with LD_LIBRARY_PATH at the sandbox.
+  armcap_test(cmd_cameras_test SOURCES cmd_cameras_test.cpp LABELS system TIMEOUT 120)
+  target_compile_definitions(cmd_cameras_test PRIVATE ARMCAP_OPENNI2_SANDBOX="${sandbox}")
+  add_dependencies(cmd_cameras_test armcap ArmcapVirtual)
+
   # The system OpenNI2 with its stock drivers: a real PrimeSense/Asus device if plugged in.
   armcap_test(openni2_hardware_test SOURCES camera_openni2_hardware_test.cpp LIBS hal_openni2
               LABELS hardware TIMEOUT 60)
@@ -46,4 +51,10 @@ if(ARMCAP_WITH_FREENECT)
               LABELS system TIMEOUT 60)
   armcap_test(freenect_hardware_test SOURCES freenect_hardware_test.cpp LIBS hal_freenect
               LABELS hardware TIMEOUT 60)
+endif()
+
+if(ARMCAP_WITH_OPENNI2 AND ARMCAP_WITH_FREENECT)
+  # The factory's openni2/freenect cases (daemon/pipeline/camera_factory.cpp).
+  armcap_test(camera_factory_backends_test SOURCES camera_factory_backends_test.cpp
+              LIBS daemon_pipeline hal_freenect LABELS system)
 endif()
