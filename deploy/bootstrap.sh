@@ -27,6 +27,7 @@ packages=(
   libgtest-dev libgmock-dev libbenchmark-dev
   librsvg2-bin poppler-utils
   sqlite3 systemd
+  chromium openssl curl          # tests/api: headless dashboard test, TLS certificate, curl
 )
 
 missing=()
