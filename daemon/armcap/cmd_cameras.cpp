@@ -29,6 +29,7 @@ struct CheckOptions {
   int minRate_Hz = 20;    ///< below this the check fails (a Kinect delivers 25-30 Hz)
 };
 
+#if ARMCAP_HAVE_OPENNI2 || ARMCAP_HAVE_FREENECT
 /// What streaming for a while showed.
 struct StreamCheck {
   int frames = 0;
@@ -104,6 +105,8 @@ bool checkCamera(hal::Camera& camera, const CheckOptions& options, const std::st
       ok ? "OK" : "FAILED");
   return ok;
 }
+
+#endif
 
 #if ARMCAP_HAVE_OPENNI2
 int checkOpenNI2(const CheckOptions& options, int& passed, std::string& summary) {
