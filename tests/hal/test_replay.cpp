@@ -395,11 +395,14 @@ TEST(ReplayRealTime, FramesArriveAtThePaceOfTheirTimestamps) {
   }
   ASSERT_EQ(host_s.size(), 8u);
   EXPECT_TRUE(std::is_sorted(host_s.begin(), host_s.end()));
-  // Approximate only (shared 2-core machine): never early, not absurdly late.
-  EXPECT_GE(host_s.back() - start_s, 0.48 - 0.005);
+  // Approximate only (shared 2-core machine): no frame early, the last not absurdly late.
+  // (Intervals between frames are not checked: a frame delivered late under load is
+  // followed by one on time, as the schedule is absolute.)
+  for (std::size_t i = 0; i < host_s.size(); ++i)
+    EXPECT_GE(host_s[i] - start_s, s.color_s[i] - s.color_s[0] - 0.005) << "frame " << i;
   EXPECT_LT(host_s.back() - start_s, 0.48 + 2.0);
-  EXPECT_GE(host_s[4] - host_s[3], 0.24 - 0.005);  // the hole is honoured
-  EXPECT_GE(timeouts, 1);                          // a 240 ms wait with 30 ms timeouts
+  EXPECT_GE(host_s[4] - start_s, 0.36 - 0.005);  // the hole is honoured
+  EXPECT_GE(timeouts, 1);                        // a 240 ms wait with 30 ms timeouts
 }
 
 TEST(ReplayRealTime, AsFastAsPossibleDoesNotWait) {
@@ -588,9 +591,9 @@ TEST(ReplaySeek, RealTimePaceRestartsAtTheSeekTarget) {
   CameraReplay replay({dir.str(), true});
   ASSERT_TRUE(replay.open());
   ASSERT_TRUE(replay.start());
+  const double start_s = monotonicNow_s();  // before seek(): frames cannot be due earlier
   ASSERT_TRUE(replay.seek(10.8));
   Frame frame;
-  const double start_s = monotonicNow_s();
   ASSERT_EQ(replay.read(frame, 2000), ReadStatus::Frame);  // due at once, not 0.8 s later
   EXPECT_LT(frame.hostMonotonic_s - start_s, 0.5);
   ASSERT_EQ(replay.read(frame, 2000), ReadStatus::Frame);
