@@ -89,6 +89,7 @@ bool checkCamera(hal::Camera& camera, const CheckOptions& options, const std::st
     return false;
   }
   const StreamCheck check = streamFor(camera, options.seconds);
+  const hal::Status why = camera.lastError();
   camera.close();
   const double withDepth = check.frames > 0 ? 100.0 * check.framesWithDepth / check.frames : 0;
   const double validPixels =
@@ -99,10 +100,10 @@ bool checkCamera(hal::Camera& camera, const CheckOptions& options, const std::st
       "      %d frames in %.1f s: %.1f Hz (device clock), %.0f%% with depth, %.1f%% "
       "valid depth pixels%s  %s\n",
       check.frames, options.seconds, check.rate_Hz(), withDepth, validPixels,
-      check.ended == hal::ReadStatus::DeviceLost    ? ", then the device was lost"
-      : check.ended == hal::ReadStatus::EndOfStream ? ", to the end of the file"
-                                                    : "",
+      check.ended == hal::ReadStatus::EndOfStream ? ", to the end of the file" : "",
       ok ? "OK" : "FAILED");
+  if (check.ended == hal::ReadStatus::DeviceLost || check.ended == hal::ReadStatus::Error)
+    std::printf("      then: %s\n", why.isOk() ? "the device was lost" : why.message().c_str());
   return ok;
 }
 

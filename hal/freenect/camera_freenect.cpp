@@ -93,6 +93,7 @@ struct CameraFreenect::Impl {
   double lastFrameHost_s = 0;
   std::atomic<bool> running{false};
   std::atomic<bool> lost{false};
+  Status lostReason;  // why read() last said DeviceLost (lastError())
   std::thread events;
   uint64_t delivered = 0;
 
@@ -226,6 +227,7 @@ Status CameraFreenect::open() {
 }
 
 const CameraInfo& CameraFreenect::info() const { return impl_->info; }
+Status CameraFreenect::lastError() const { return impl_->lostReason; }
 
 Status CameraFreenect::start() {
   Impl& m = *impl_;
@@ -243,6 +245,7 @@ Status CameraFreenect::start() {
     m.lastFrameHost_s = monotonicNow_s();
   }
   m.delivered = 0;
+  m.lostReason = Status::ok();
   m.running = true;
   m.events = std::thread([&m] { m.eventLoop(); });
   m.state = Impl::State::Streaming;
@@ -251,7 +254,10 @@ Status CameraFreenect::start() {
 
 ReadStatus CameraFreenect::read(Frame& frame, int timeout_ms) {
   Impl& m = *impl_;
-  if (m.state != Impl::State::Streaming) return ReadStatus::DeviceLost;
+  if (m.state != Impl::State::Streaming) {
+    m.lostReason = {ErrorCode::DeviceLost, "camera is not streaming"};
+    return ReadStatus::DeviceLost;
+  }
   std::unique_lock<std::mutex> lock(m.mutex);
   const auto deadline = std::chrono::steady_clock::now() + std::chrono::milliseconds(timeout_ms);
   for (;;) {
@@ -260,6 +266,11 @@ ReadStatus CameraFreenect::read(Frame& frame, int timeout_ms) {
       return ReadStatus::Frame;
     }
     if (m.lost || monotonicNow_s() - m.lastFrameHost_s > m.config.silenceLimit_s) {
+      if (m.lostReason.isOk())
+        m.lostReason = {ErrorCode::DeviceLost,
+                        m.lost ? "libfreenect's event loop failed (Kinect unplugged?)"
+                               : "no frame from the Kinect for " +
+                                     std::to_string(m.config.silenceLimit_s) + " s"};
       m.lost = true;
       return ReadStatus::DeviceLost;
     }

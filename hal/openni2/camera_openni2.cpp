@@ -71,6 +71,18 @@ struct CameraOpenNI2::Impl : public openni::OpenNI::DeviceDisconnectedListener {
   std::string openedUri;
   std::atomic<bool> lost{false};
   bool listening = false;
+  Status lostReason;  // why read() last said DeviceLost (lastError())
+
+  // Records why the stream cannot go on and says DeviceLost.
+  ReadStatus lostBecause(const std::string& why) {
+    if (lostReason.isOk()) lostReason = {ErrorCode::DeviceLost, why};
+    return ReadStatus::DeviceLost;
+  }
+  std::string unplugged() const { return info.device + " (" + openedUri + ") was disconnected"; }
+  std::string readFailed() const {
+    return std::string("reading from ") + info.device +
+           " failed: " + openni::OpenNI::getExtendedError();
+  }
 
   // Pairing state (read()): the newest depth frame.
   std::vector<uint16_t> latestDepth;
@@ -327,10 +339,10 @@ ReadStatus CameraOpenNI2::Impl::attachDepth(Frame& frame) {
       int ready = -1;
       const openni::Status waited =
           openni::OpenNI::waitForAnyStream(depthOnly, 1, &ready, remaining_ms);
-      if (lost) return ReadStatus::DeviceLost;
+      if (lost) return lostBecause(unplugged());
       if (waited != openni::STATUS_OK) break;
       openni::VideoFrameRef ref;
-      if (depth.readFrame(&ref) != openni::STATUS_OK) return ReadStatus::DeviceLost;
+      if (depth.readFrame(&ref) != openni::STATUS_OK) return lostBecause(readFailed());
       storeDepth(ref);
     }
     const bool depthIsPast = latestDepthTime_s > colorTime_s + config.maxPairGap_s;
@@ -341,7 +353,7 @@ ReadStatus CameraOpenNI2::Impl::attachDepth(Frame& frame) {
     if (depthIsPast && !diagnostics.isFile &&
         openni::OpenNI::waitForAnyStream(colorOnly, 1, &ready, 0) == openni::STATUS_OK) {
       openni::VideoFrameRef ref;
-      if (color.readFrame(&ref) != openni::STATUS_OK) return ReadStatus::DeviceLost;
+      if (color.readFrame(&ref) != openni::STATUS_OK) return lostBecause(readFailed());
       if (fillColor(ref, frame)) continue;
     }
     break;
@@ -385,6 +397,7 @@ Status CameraOpenNI2::open() {
 
 const CameraInfo& CameraOpenNI2::info() const { return impl_->info; }
 const OpenNI2Diagnostics& CameraOpenNI2::diagnostics() const { return impl_->diagnostics; }
+Status CameraOpenNI2::lastError() const { return impl_->lostReason; }
 
 Status CameraOpenNI2::start() {
   Impl& m = *impl_;
@@ -396,6 +409,7 @@ Status CameraOpenNI2::start() {
     return {ErrorCode::IoError, "cannot start the streams of " + m.info.device + ": " +
                                     openni::OpenNI::getExtendedError()};
   }
+  m.lostReason = Status::ok();
   m.latestDepth.clear();
   m.latestDepthTime_s = -1;
   m.delivered = 0;
@@ -406,7 +420,8 @@ Status CameraOpenNI2::start() {
 ReadStatus CameraOpenNI2::read(Frame& frame, int timeout_ms) {
   Impl& m = *impl_;
   // Not streaming: nothing will come until the owner opens and starts again.
-  if (m.state != Impl::State::Streaming || m.lost) return ReadStatus::DeviceLost;
+  if (m.state != Impl::State::Streaming) return m.lostBecause("camera is not streaming");
+  if (m.lost) return m.lostBecause(m.unplugged());
   const bool isFile = m.diagnostics.isFile;
   const double deadline_s = monotonicNow_s() + 1e-3 * timeout_ms;
   openni::VideoStream* streams[] = {&m.color, &m.depth};
@@ -417,11 +432,11 @@ ReadStatus CameraOpenNI2::read(Frame& frame, int timeout_ms) {
     int ready = -1;
     const openni::Status waited =
         openni::OpenNI::waitForAnyStream(streams, 2, &ready, remaining_ms > 0 ? remaining_ms : 0);
-    if (m.lost) return ReadStatus::DeviceLost;
+    if (m.lost) return m.lostBecause(m.unplugged());
     if (waited == openni::STATUS_TIME_OUT) return ReadStatus::Timeout;
-    if (waited != openni::STATUS_OK || ready < 0) return ReadStatus::DeviceLost;
+    if (waited != openni::STATUS_OK || ready < 0) return m.lostBecause(m.readFailed());
     openni::VideoFrameRef ref;
-    if (streams[ready]->readFrame(&ref) != openni::STATUS_OK) return ReadStatus::DeviceLost;
+    if (streams[ready]->readFrame(&ref) != openni::STATUS_OK) return m.lostBecause(m.readFailed());
     if (ready == 1) {
       m.storeDepth(ref);
       continue;

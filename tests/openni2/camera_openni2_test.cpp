@@ -280,6 +280,9 @@ TEST_F(VirtualCamera, UnplugMidStreamIsDeviceLostAndReopenWorksOncePluggedBack) 
   ReadStatus last = ReadStatus::Frame;
   for (int i = 0; i < 100 && last != ReadStatus::DeviceLost; ++i) last = camera.read(f, 100);
   EXPECT_EQ(last, ReadStatus::DeviceLost);
+  EXPECT_EQ(camera.lastError().code(), ErrorCode::DeviceLost);
+  EXPECT_EQ(camera.lastError().message(),
+            "armcap Virtual Carmine (armcap-virtual://0) was disconnected");
   EXPECT_EQ(camera.read(f, 10), ReadStatus::DeviceLost);  // stays lost
   camera.close();
   EXPECT_EQ(camera.open().code(), ErrorCode::NotFound);  // still unplugged
@@ -288,6 +291,7 @@ TEST_F(VirtualCamera, UnplugMidStreamIsDeviceLostAndReopenWorksOncePluggedBack) 
   ASSERT_TRUE(waitForDeviceCount(1));
   ASSERT_TRUE(camera.open());
   ASSERT_TRUE(camera.start());
+  EXPECT_TRUE(camera.lastError().isOk());  // start() forgets the old loss
   ASSERT_EQ(camera.read(f, 1000), ReadStatus::Frame);
   EXPECT_EQ(f.number, 0u);
   EXPECT_EQ(mismatches(f, true), 0);

@@ -25,6 +25,7 @@ TEST(FreenectNoDevice, OpenSaysNoKinectAndStaysClosed) {
   EXPECT_EQ(camera.start().code(), ErrorCode::InvalidState);
   Frame f;
   EXPECT_EQ(camera.read(f, 10), ReadStatus::DeviceLost);
+  EXPECT_EQ(camera.lastError().message(), "camera is not streaming");
   camera.close();
   EXPECT_EQ(camera.open().code(), ErrorCode::NotFound);  // and again, no leak or crash
 }

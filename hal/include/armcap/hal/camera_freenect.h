@@ -59,6 +59,8 @@ class CameraFreenect : public Camera {
   ReadStatus read(Frame& frame, int timeout_ms) override;
   void stop() override;
   void close() override;
+  /// Why read() said DeviceLost (event loop failure, or silenceLimit_s without frames).
+  Status lastError() const override;
 
  private:
   struct Impl;

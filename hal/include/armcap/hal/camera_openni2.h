@@ -105,6 +105,8 @@ class CameraOpenNI2 : public Camera {
   ReadStatus read(Frame& frame, int timeout_ms) override;
   void stop() override;
   void close() override;
+  /// Why read() said DeviceLost ("... was disconnected", OpenNI2's words on a failed read).
+  Status lastError() const override;
 
   /// Valid while Open or Streaming.
   const OpenNI2Diagnostics& diagnostics() const;
