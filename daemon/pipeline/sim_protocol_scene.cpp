@@ -34,10 +34,6 @@ Mat3 mul(const Mat3& a, const Mat3& b) {
 Vec3 cross(Vec3 a, Vec3 b) {
   return {a.y * b.z - a.z * b.y, a.z * b.x - a.x * b.z, a.x * b.y - a.y * b.x};
 }
-Vec3 unit(Vec3 a) {
-  const double n = std::sqrt(a.x * a.x + a.y * a.y + a.z * a.z);
-  return scale(1.0 / n, a);
-}
 Mat3 rotZ(double a) { return {std::cos(a), -std::sin(a), 0, std::sin(a), std::cos(a), 0, 0, 0, 1}; }
 
 // Clothing and skin (linear reflectance): a short-sleeved blue shirt, dark trousers.
@@ -218,6 +214,14 @@ hal::SimSnapshot ProtocolScene::snapshotAt(double time_s) const {
       {vec(scale(-ru, elbowAxis)), vec(sub(p.elbow, scale(ru, elbowAxis))), ru, kShirt});
   snap.capsules.push_back({vec(sub(p.elbow, scale(rf, elbowAxis))),
                            vec(sub(wrist, scale(0.8 * rf, elbowAxis))), rf, kSkin});
+  // The deltoid: a ball on the head of the humerus, tangent to the shoulder marker's plane
+  // at the origin so that it never pokes through the marker.
+  const double deltoid = 1.15 * ru;
+  hal::SimEllipsoid shoulderBall;
+  shoulderBall.centre = vec(scale(-deltoid, elbowAxis));
+  shoulderBall.semiAxes_m = {deltoid, deltoid, deltoid};
+  shoulderBall.colour = kShirt;
+  snap.ellipsoids.push_back(shoulderBall);
   hal::SimEllipsoid hand;
   const double halfThick = 0.5 * subject_.handThickness_m;
   hand.centre = vec(
@@ -242,8 +246,10 @@ hal::SimSnapshot ProtocolScene::snapshotAt(double time_s) const {
     m.coverColour = kShirt;
     return m;
   };
-  // Mk3 on the acromion faces laterally and 15 deg up; Mk1 and Mk2 face along the elbow axis.
-  snap.markers.push_back(marker(0, {0, 0, 0}, unit({0, 0.27, 1}), {0, 1, -0.27}));
+  // Mk3 on the top of the upper arm at the chain's origin, Mk1 on the lateral epicondyle and
+  // Mk2 on the back of the hand: all three lie on the arm's lateral surface, facing along
+  // the elbow axis, so they turn with the humerus (theta1..3) and Mk2 also with theta4.
+  snap.markers.push_back(marker(0, {0, 0, 0}, elbowAxis, humerusUp));
   snap.markers.push_back(marker(1, p.elbow, elbowAxis, humerusUp));
   snap.markers.push_back(marker(2, p.hand, elbowAxis, forearmUp));
   return snap;

@@ -133,8 +133,35 @@ void makeDepth(const SimEffects& e, const Intrinsics& k, uint64_t frameSeed, uin
 
   const std::vector<float>& normals = normalTable();
   const double fbIr = e.irFocal_px * e.baseline_m;  // disparity d = f b / z, px
+  // The smooth part of the disparity noise: normals on a grid every noiseCell_px pixels,
+  // bilinearly interpolated (rescaled so that its sigma stays disparityNoise_px).
+  const int cell = std::max(1, e.noiseCell_px);
+  const int gridW = w / cell + 2, gridH = h / cell + 2;
+  std::vector<float> grid;
+  std::vector<float> rowNoise(static_cast<size_t>(w));
+  if (e.depthNoise) {
+    grid.resize(static_cast<size_t>(gridW) * gridH);
+    for (float& g : grid) g = static_cast<float>(random.normal());
+  }
+  // A bilinear blend of independent normals has a smaller sigma, lowest mid-cell; on
+  // average over the cell its variance is (2/3)^2 of the nodes'.
+  const float smoothScale = static_cast<float>(e.disparityNoise_px * 1.5);
   depth.assign(count, 0);
   for (size_t i = 0; i < count; ++i) {
+    const int u = static_cast<int>(i % w);
+    if (e.depthNoise && u == 0) {
+      const int v = static_cast<int>(i / w);
+      const int gy = v / cell;
+      const float fy = static_cast<float>(v % cell) / cell;
+      for (int x = 0; x < w; ++x) {
+        const int gx = x / cell;
+        const float fx = static_cast<float>(x % cell) / cell;
+        const float* g0 = &grid[static_cast<size_t>(gy) * gridW + gx];
+        const float* g1 = g0 + gridW;
+        rowNoise[x] = smoothScale * ((1 - fy) * ((1 - fx) * g0[0] + fx * g0[1]) +
+                                     fy * ((1 - fx) * g1[0] + fx * g1[1]));
+      }
+    }
     if (z[i] <= 0 || hole[i]) continue;
     const uint64_t bits = random.next();
     if (e.randomDropout > 0 && static_cast<double>(bits & 0xffff) < e.randomDropout * 65536.0)
@@ -145,7 +172,7 @@ void makeDepth(const SimEffects& e, const Intrinsics& k, uint64_t frameSeed, uin
     double zi = z[i];
     if (e.depthNoise || e.depthQuantisation) {
       double d = fbIr / zi;
-      if (e.depthNoise) d += e.disparityNoise_px * normals[bits >> 51];
+      if (e.depthNoise) d += rowNoise[u] + e.pixelDisparityNoise_px * normals[bits >> 51];
       if (e.depthQuantisation) d = std::round(d / e.disparityStep_px) * e.disparityStep_px;
       if (d <= 0) continue;
       zi = fbIr / d;

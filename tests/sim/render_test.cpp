@@ -101,7 +101,7 @@ TEST(SimRender, QuantisationStepIsTheKinectsEighthPixelDisparity) {
 }
 
 TEST(SimRender, DepthNoiseGrowsWithTheSquareOfDistance) {
-  // sigma_z = z^2 sigma_d / (f b): 0.07 px -> 1.6 mm at 1 m, 6.4 mm at 2 m.
+  // sigma_z = z^2 sigma_d / (f b): 0.067 px -> 1.5 mm at 1 m, 6.2 mm at 2 m.
   for (double z : {1.0, 2.0}) {
     SimSnapshot s;
     s.planes.push_back(wallAt(z));
@@ -116,7 +116,7 @@ TEST(SimRender, DepthNoiseGrowsWithTheSquareOfDistance) {
     }
     const double n = static_cast<double>(f.depth.size());
     const double sigma_mm = std::sqrt(sumSq / n - (sum / n) * (sum / n));
-    const double expected_mm = 1000 * z * z * 0.07 / (580 * 0.075);
+    const double expected_mm = 1000 * z * z * std::hypot(0.06, 0.03) / (580 * 0.075);
     EXPECT_NEAR(sigma_mm, std::hypot(expected_mm, 0.29), 0.1 * expected_mm) << "z " << z;
     EXPECT_NEAR(sum / n, 1000 * z, 0.5);
   }

@@ -8,7 +8,8 @@
 //    ellipsoid whose back carries the hand marker P5. Marker planes are tangent to those
 //    surfaces with normals along the elbow axis, so they turn away from the camera as the
 //    arm rotates (theta3) and flexes: genuine detection failures, as in the paper;
-//  - the shoulder marker Mk3 on the acromion at the origin, facing laterally and a little up;
+//  - the shoulder marker Mk3 on the top of the upper arm at the origin, on the tangent plane
+//    of the deltoid, turning with the humerus like the other two;
 //  - trunk, head, the other arm, thighs and shanks, a chair, the floor and a wall behind.
 // The camera (default mounting): at pelvis height, 1.5 m to the side of the moving arm,
 // 0.15 m ahead of the shoulder, tilted up 15 deg (a Kinect's motor allows 27) so that both

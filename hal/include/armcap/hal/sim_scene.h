@@ -115,8 +115,15 @@ class SimScene {
 /// measure_kinect_frames found in the real frames of tests/data (see sim_sensor.cpp).
 struct SimEffects {
   // Depth.
-  bool depthNoise = true;               ///< Gaussian disparity noise, sigma_z grows with z^2
-  double disparityNoise_px = 0.07;      ///< sigma of disparity, px: sigma_z = z^2 sigma_d / (f b)
+  bool depthNoise = true;  ///< Gaussian disparity noise, sigma_z grows with z^2
+  /// Disparity noise, px (sigma_z = z^2 sigma_d / (f b)), in two parts: the Kinect's 9x9
+  /// correlation window makes most of it smooth across neighbouring pixels (a field drawn
+  /// every noiseCell_px and interpolated), and a little is per pixel. Together 0.067 px,
+  /// Khoshelham & Elberink's 1.5 mm at 1 m; the per-pixel part matches the 5x5 plane-fit
+  /// residuals of the real frames (measure_kinect_frames).
+  double disparityNoise_px = 0.06;       ///< smooth part
+  double pixelDisparityNoise_px = 0.03;  ///< per-pixel part
+  int noiseCell_px = 8;
   bool depthQuantisation = true;        ///< disparity rounded to disparityStep_px
   double disparityStep_px = 0.125;      ///< Kinect v1 sub-pixel step (1/8 px): 2.9 mm at 1 m
   double irFocal_px = 580;              ///< IR camera focal length f, px
@@ -125,7 +132,8 @@ struct SimEffects {
   bool edgeDropout = true;              ///< random holes along depth discontinuities
   double edgeDropoutProbability = 0.5;  ///< per pixel next to a jump > edgeJump_m
   double edgeJump_m = 0.05;
-  double randomDropout = 0.002;        ///< fraction of other pixels with no depth
+  double randomDropout = 0.005;        ///< fraction of other pixels with no depth (the real
+                                       ///< frames: 0.5% toggle between valid and invalid)
   bool inkDropout = true;              ///< black ink sometimes returns no depth
   double inkDropoutProbability = 0.2;  ///< chance per marker and half-second episode
   double minRange_m = 0.5;             ///< nearer or farther: no measurement
