@@ -1,7 +1,67 @@
 #!/usr/bin/env bash
-# The README's main job, on the built-in simulated camera: see README "Quick start".
-# Usage: deploy/demo.sh BUILD_DIR
+# The README's main job: armcapd on the simulated camera and button, one scripted session
+# (press, 20 s of the paper's protocol, press), the job processed at once, then the paper's
+# Table I for that session against the simulator's truth.
+# Usage: deploy/demo.sh BUILD_DIR     (DEMO_SECONDS=20 sets the session length)
 set -euo pipefail
-build=${1:?usage: demo.sh BUILD_DIR}
-"$build/daemon/armcap/armcap" --version
-"$build/daemon/armcap/armcap" --help
+build=$(cd "${1:?usage: demo.sh BUILD_DIR}" && pwd)
+seconds=${DEMO_SECONDS:-20}
+armcapd="$build/daemon/armcapd/armcapd"
+armcap="$build/daemon/armcap/armcap"
+for program in "$armcapd" "$armcap"; do
+  [ -x "$program" ] || { echo "demo: $program is not built" >&2; exit 1; }
+done
+
+work=$(mktemp -d /tmp/armcap-demo.XXXXXX)
+cat > "$work/armcapd.toml" <<TOML
+[camera]
+backend = "sim"              # the simulated Kinect performing the paper's protocol
+seed = 1
+control = "$work/camera.fifo"
+[gpio]
+backend = "sim"              # the start/stop button is a FIFO: echo press > button.fifo
+control = "$work/button.fifo"
+[storage]
+state_dir = "$work/state"
+[jobs]
+schedule = "immediate"       # process as soon as the box is idle (not at night)
+TOML
+
+echo "demo: starting armcapd (log: $work/armcapd.log)"
+"$armcapd" --config "$work/armcapd.toml" 2> "$work/armcapd.log" &
+daemon=$!
+trap 'kill -TERM $daemon 2>/dev/null || true; wait $daemon 2>/dev/null || true' EXIT
+
+wait_for() {  # wait_for SECONDS COMMAND...: poll until COMMAND succeeds
+  local deadline=$((SECONDS + $1)); shift
+  until "$@" > /dev/null 2>&1; do
+    [ $SECONDS -lt $deadline ] || return 1
+    kill -0 $daemon 2>/dev/null || { echo "demo: armcapd exited:" >&2; cat "$work/armcapd.log" >&2; exit 1; }
+    sleep 0.5
+  done
+}
+leds() { cat "$work/button.fifo.leds" 2>/dev/null; }
+wait_for 60 grep -q "ready=1" "$work/button.fifo.leds" || { echo "demo: armcapd not ready" >&2; exit 1; }
+echo "demo: ready ($(leds))"
+
+echo "demo: press: recording $seconds s of the protocol"
+echo press > "$work/button.fifo"
+sleep "$seconds"
+echo press > "$work/button.fifo"
+echo "demo: press: session stopped; processing (constrained IK) ..."
+session_done() { "$armcapd" --config "$work/armcapd.toml" --list | awk '$1 == 1 && ($2 == "done" || $2 == "failed")' | grep -q .; }
+wait_for 600 session_done || { echo "demo: processing did not finish" >&2; exit 1; }
+"$armcapd" --config "$work/armcapd.toml" --list
+
+out="$work/session-1"
+"$armcapd" --config "$work/armcapd.toml" --export 1 --out "$out" > /dev/null
+echo
+echo "Table I for this session (estimate vs the simulator's truth):"
+"$armcap" eval --truth "$out/truth.csv" --estimate "$out/angles.csv"
+echo
+kill -TERM $daemon; wait $daemon || true
+trap - EXIT
+echo "results:"
+echo "  database   $work/state/armcap.db   (sqlite3 ... 'select * from sessions')"
+echo "  exported   $out/{angles.csv,angles.mot,markers.trc,report.json,truth.csv}"
+echo "  daemon log $work/armcapd.log"

@@ -18,3 +18,6 @@ armcap_bench(bench_signal SOURCES bench_signal.cpp LIBS algo_signal daemon_forma
 # vision: tracker per-frame cost and rates vs whole-frame detectMarkers (synthetic or a recording)
 armcap_bench(bench_tracker SOURCES bench_tracker.cpp LIBS vision_synthetic_scene algo_vision
              opencv_core opencv_imgcodecs)
+
+# daemon: armcapd's capture path at 30 fps from the sim (CPU per frame, drops, SQLite batches, RSS)
+armcap_bench(bench_daemon SOURCES bench_daemon.cpp LIBS daemon_core)

@@ -15,3 +15,10 @@ armcap_test(daemon_jobs_test
   SOURCES job_runner_test.cpp
   LIBS daemon_jobs
   LABELS system)
+# The real armcapd binary on the sim camera and sim GPIO (ARMCAP_BINARY_DIR/daemon/armcapd).
+armcap_test(daemon_armcapd_system_test
+  SOURCES armcapd_system_test.cpp
+  LIBS daemon_storage
+  LABELS system
+  TIMEOUT 600)
+add_dependencies(daemon_armcapd_system_test armcapd)

@@ -1,0 +1,452 @@
+// System tests of the real armcapd binary on the simulated camera and GPIO (label system).
+#include <armcap/daemon/storage.h>
+
+#include <gtest/gtest.h>
+
+#include <fcntl.h>
+#include <signal.h>
+#include <sys/socket.h>
+#include <sys/un.h>
+#include <sys/wait.h>
+#include <time.h>
+#include <unistd.h>
+
+#include <chrono>
+#include <cmath>
+#include <cstddef>
+#include <cstring>
+#include <filesystem>
+#include <fstream>
+#include <random>
+#include <sstream>
+#include <string>
+#include <thread>
+#include <vector>
+
+using namespace armcap::daemon;
+namespace fs = std::filesystem;
+
+namespace {
+
+const std::string kArmcapd = std::string(ARMCAP_BINARY_DIR) + "/daemon/armcapd/armcapd";
+
+void sleepFor(double seconds) {
+  std::this_thread::sleep_for(std::chrono::duration<double>(seconds));
+}
+
+std::string readText(const fs::path& path) {
+  std::ifstream in(path);
+  std::ostringstream text;
+  text << in.rdbuf();
+  return text.str();
+}
+
+// A schedule window that excludes the current local time (jobs must wait).
+std::string windowAwayFromNow() {
+  const time_t now = time(nullptr);
+  tm parts{};
+  localtime_r(&now, &parts);
+  const int start = (parts.tm_hour + 12) % 24;
+  char text[16];
+  std::snprintf(text, sizeof text, "%02d:00-%02d:30", start, start);
+  return text;
+}
+
+// One armcapd process on a temporary state directory, with a fake systemd notify socket.
+class Armcapd {
+ public:
+  explicit Armcapd(const std::string& name) {
+    dir_ =
+        fs::temp_directory_path() / ("armcapd-system-" + std::to_string(::getpid()) + "-" + name);
+    fs::remove_all(dir_);
+    fs::create_directories(dir_);
+    notifyPath_ = (dir_ / "notify.sock").string();
+    notifyFd_ = ::socket(AF_UNIX, SOCK_DGRAM | SOCK_CLOEXEC, 0);
+    sockaddr_un address{};
+    address.sun_family = AF_UNIX;
+    std::strncpy(address.sun_path, notifyPath_.c_str(), sizeof address.sun_path - 1);
+    EXPECT_EQ(::bind(notifyFd_, reinterpret_cast<sockaddr*>(&address), sizeof address), 0);
+    schedule = "immediate";
+  }
+  ~Armcapd() {
+    if (pid_ > 0) {
+      ::kill(pid_, SIGKILL);
+      ::waitpid(pid_, nullptr, 0);
+    }
+    ::close(notifyFd_);
+    fs::remove_all(dir_);
+  }
+
+  // Settings written into armcapd.toml at start().
+  std::string schedule;
+  double maxDuration_s = 900;
+  std::string cameraBackend = "sim";
+  std::string extraCamera;
+
+  fs::path dir() const { return dir_; }
+  std::string database() const { return (dir_ / "state" / "armcap.db").string(); }
+  std::string log() const { return readText(dir_ / "armcapd.log"); }
+
+  void writeConfig() {
+    std::ofstream config(dir_ / "armcapd.toml");
+    config << "[camera]\nbackend = \"" << cameraBackend << "\"\n";
+    if (cameraBackend == "sim")
+      config << "seed = 3\ncontrol = \"" << (dir_ / "camera.fifo").string() << "\"\n";
+    config << extraCamera << "reconnect_interval_s = 1.0\n";
+    config << "[gpio]\nbackend = \"sim\"\ncontrol = \"" << (dir_ / "button.fifo").string()
+           << "\"\n";
+    config << "[storage]\nstate_dir = \"" << (dir_ / "state").string() << "\"\n";
+    config << "[jobs]\nschedule = \"" << schedule << "\"\n";
+    config << "[session]\nmax_duration_s = " << maxDuration_s << "\n";
+    config << "[api]\nlisten = \"127.0.0.1:0\"\n";  // tests run in parallel: any free port
+  }
+
+  void start() {
+    writeConfig();
+    const std::string configPath = (dir_ / "armcapd.toml").string();
+    const std::string logPath = (dir_ / "armcapd.log").string();
+    pid_ = ::fork();
+    ASSERT_GE(pid_, 0);
+    if (pid_ == 0) {
+      const int logFd = ::open(logPath.c_str(), O_WRONLY | O_CREAT | O_APPEND, 0644);
+      ::dup2(logFd, STDERR_FILENO);
+      ::dup2(logFd, STDOUT_FILENO);
+      ::setenv("NOTIFY_SOCKET", notifyPath_.c_str(), 1);
+      ::execl(kArmcapd.c_str(), kArmcapd.c_str(), "--config", configPath.c_str(), nullptr);
+      ::_exit(127);
+    }
+  }
+
+  // Waits for a datagram containing text; returns the whole datagram or "".
+  std::string waitNotify(const std::string& text, double timeout_s = 30) {
+    const auto deadline =
+        std::chrono::steady_clock::now() + std::chrono::duration<double>(timeout_s);
+    while (std::chrono::steady_clock::now() < deadline) {
+      timeval tv{0, 200000};
+      setsockopt(notifyFd_, SOL_SOCKET, SO_RCVTIMEO, &tv, sizeof tv);
+      char buffer[2048];
+      const ssize_t n = ::recv(notifyFd_, buffer, sizeof buffer, 0);
+      if (n > 0) {
+        const std::string message(buffer, static_cast<size_t>(n));
+        notifications_.push_back(message);
+        if (message.find(text) != std::string::npos) return message;
+      }
+    }
+    return "";
+  }
+
+  void writeFifo(const std::string& name, const std::string& line) {
+    const int fd = ::open((dir_ / name).c_str(), O_WRONLY | O_NONBLOCK);
+    ASSERT_GE(fd, 0) << "cannot open " << name;
+    const std::string text = line + "\n";
+    EXPECT_EQ(::write(fd, text.data(), text.size()), static_cast<ssize_t>(text.size()));
+    ::close(fd);
+  }
+  void press() { writeFifo("button.fifo", "press"); }
+  void camera(const std::string& command) { writeFifo("camera.fifo", command); }
+  std::string leds() { return readText(dir_ / "button.fifo.leds"); }
+  // Whether the LED reads lit at least once over a short while (the fault LED blinks).
+  bool ledSeen(const std::string& name) {
+    for (int i = 0; i < 20; ++i) {
+      if (leds().find(name + "=1") != std::string::npos) return true;
+      sleepFor(0.05);
+    }
+    return false;
+  }
+
+  int terminate() {
+    ::kill(pid_, SIGTERM);
+    return waitExit();
+  }
+  void kill9() {
+    ::kill(pid_, SIGKILL);
+    waitExit();
+  }
+  int waitExit() {
+    int status = 0;
+    ::waitpid(pid_, &status, 0);
+    pid_ = -1;
+    return WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
+  }
+  bool running() const { return pid_ > 0 && ::kill(pid_, 0) == 0; }
+  void hangUp() { ::kill(pid_, SIGHUP); }
+
+  const std::vector<std::string>& notifications() const { return notifications_; }
+
+ private:
+  fs::path dir_;
+  std::string notifyPath_;
+  int notifyFd_ = -1;
+  pid_t pid_ = -1;
+  std::vector<std::string> notifications_;
+};
+
+// Polls the database until pred(storage) or timeout.
+template <typename Pred>
+bool waitFor(const std::string& database, double timeout_s, Pred pred) {
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::duration<double>(timeout_s);
+  while (std::chrono::steady_clock::now() < deadline) {
+    if (fs::exists(database)) {
+      try {
+        Storage storage(database);
+        if (pred(storage)) return true;
+      } catch (const StorageError&) {
+      }
+    }
+    sleepFor(0.2);
+  }
+  return false;
+}
+
+// Truth (one row per captured frame) interpolated at time t; NaN outside.
+double truthAt(const std::vector<AngleRow>& truth, double t, int joint) {
+  if (truth.empty() || t < truth.front().time_s || t > truth.back().time_s) return kMissing;
+  size_t k = 1;
+  while (k < truth.size() && truth[k].time_s < t) ++k;
+  if (k >= truth.size()) return truth.back().anglesDeg[joint];
+  const AngleRow& a = truth[k - 1];
+  const AngleRow& b = truth[k];
+  const double w = (t - a.time_s) / (b.time_s - a.time_s);
+  return a.anglesDeg[joint] + w * (b.anglesDeg[joint] - a.anglesDeg[joint]);
+}
+
+}  // namespace
+
+TEST(ArmcapdSystem, VersionAndCheckConfig) {
+  ASSERT_TRUE(fs::exists(kArmcapd)) << kArmcapd;
+  EXPECT_EQ(std::system((kArmcapd + " --version > /dev/null").c_str()), 0);
+  const fs::path bad =
+      fs::temp_directory_path() / ("armcapd-bad-" + std::to_string(::getpid()) + ".toml");
+  std::ofstream(bad) << "[jobs]\nschedule = \"1am\"\n";
+  const std::string command = kArmcapd + " --check-config " + bad.string() + " 2>&1";
+  FILE* pipe = ::popen(command.c_str(), "r");
+  char line[512] = {};
+  ASSERT_NE(std::fgets(line, sizeof line, pipe), nullptr);
+  EXPECT_NE(::pclose(pipe), 0);
+  EXPECT_EQ(std::string(line), "armcapd: " + bad.string() +
+                                   ": [jobs] schedule: expected \"HH:MM-HH:MM\" or \"immediate\", "
+                                   "got \"1am\"\n");
+  fs::remove(bad);
+}
+
+// The README's main job in miniature: press, 20 s of the protocol, press, the job at once,
+// then the stored angles against the simulator's truth.
+TEST(ArmcapdSystem, RecordTwentySecondsProcessAndMatchTheTruth) {
+  Armcapd daemon("record");
+  daemon.start();
+  const std::string ready = daemon.waitNotify("READY=1");
+  ASSERT_NE(ready, "") << daemon.log();
+  EXPECT_NE(ready.find("STATUS=idle"), std::string::npos) << ready;
+  EXPECT_TRUE(daemon.ledSeen("ready"));
+
+  daemon.press();
+  ASSERT_TRUE(waitFor(daemon.database(), 10, [](Storage& s) { return s.session(1).has_value(); }))
+      << daemon.log();
+  EXPECT_TRUE(daemon.ledSeen("recording"));
+  sleepFor(20);
+  daemon.press();
+  ASSERT_TRUE(waitFor(daemon.database(), 240, [](Storage& s) {
+    const auto info = s.session(1);
+    return info && (info->state == SessionState::Done || info->state == SessionState::Failed);
+  })) << daemon.log();
+
+  Storage storage(daemon.database());
+  const SessionInfo info = *storage.session(1);
+  ASSERT_EQ(info.state, SessionState::Done) << info.error << "\n" << daemon.log();
+  EXPECT_EQ(info.endReason, EndReason::Button);
+  EXPECT_FALSE(info.cutShort);
+  EXPECT_NEAR(info.duration_s, 20.0, 1.5);
+  // How many frames the sim delivers depends on the machine's load (a late reader misses
+  // frames, as with a real Kinect; bench_daemon measures the rate). What must hold: every
+  // frame the capture thread took in this session reached SQLite.
+  EXPECT_GE(info.sampleCount, 100);
+  const std::string log = daemon.log();
+  const std::string stopped = "session 1 stopped (button): ";
+  const size_t at = log.find(stopped);
+  ASSERT_NE(at, std::string::npos) << log;
+  long long frames = -1, samples = -2;
+  std::sscanf(log.c_str() + at + stopped.size(), "%lld frames, %lld samples", &frames, &samples);
+  EXPECT_EQ(frames, samples) << "samples lost between the capture thread and SQLite";
+  EXPECT_EQ(samples, info.sampleCount);
+  EXPECT_NE(log.find("processed"), std::string::npos);
+
+  const auto angles = storage.angles(1);
+  const auto truth = storage.truthAngles(1);
+  ASSERT_GE(angles.size(), 500u);  // 30 Hz over ~20 s, resampled
+  ASSERT_EQ(truth.size(), static_cast<size_t>(info.sampleCount));
+  double sumSquares[4] = {0, 0, 0, 0};
+  int count[4] = {0, 0, 0, 0};
+  for (const AngleRow& row : angles) {
+    for (int j = 0; j < 4; ++j) {
+      const double expected = truthAt(truth, row.time_s, j);
+      if (std::isnan(row.anglesDeg[j]) || std::isnan(expected)) continue;
+      sumSquares[j] += (row.anglesDeg[j] - expected) * (row.anglesDeg[j] - expected);
+      ++count[j];
+    }
+  }
+  double meanRms = 0;
+  for (int j = 0; j < 4; ++j) {
+    ASSERT_GT(count[j], 450) << "joint " << j;
+    const double rms = std::sqrt(sumSquares[j] / count[j]);
+    std::printf("joint %d: RMS %.2f deg over %d samples\n", j, rms, count[j]);
+    // The paper's Table I: under 5 deg on average. The simulator has no soft tissue or
+    // marker offsets, so it does better (0.1-1.6 deg measured): 5 deg per joint is the bound.
+    EXPECT_LT(rms, 5.0) << "joint " << j;
+    meanRms += rms / 4;
+  }
+  EXPECT_LT(meanRms, 3.0);
+  EXPECT_EQ(storage.jointSummary(1).size(), 4u);
+  EXPECT_TRUE(storage.resultFile(1, "angles.csv").has_value());
+  EXPECT_TRUE(storage.resultFile(1, "report.json").has_value());
+
+  // SIGTERM: STOPPING=1, exit 0, database intact.
+  EXPECT_EQ(daemon.terminate(), 0);
+  EXPECT_NE(daemon.waitNotify("STOPPING=1", 2), "");
+  EXPECT_EQ(storage.integrityCheck(), "ok");
+}
+
+TEST(ArmcapdSystem, CameraUnpluggedMidSessionThenBack) {
+  Armcapd daemon("unplug");
+  daemon.schedule = windowAwayFromNow();
+  daemon.start();
+  ASSERT_NE(daemon.waitNotify("READY=1"), "") << daemon.log();
+  daemon.press();
+  ASSERT_TRUE(waitFor(daemon.database(), 10, [](Storage& s) { return s.sampleCount(1) > 30; }));
+  daemon.camera("unplug");
+  ASSERT_TRUE(waitFor(daemon.database(), 10, [](Storage& s) {
+    return s.session(1) && s.session(1)->state != SessionState::Recording;
+  })) << daemon.log();
+  {
+    Storage storage(daemon.database());
+    const SessionInfo info = *storage.session(1);
+    EXPECT_EQ(info.state, SessionState::Queued);  // kept and queued for the night
+    EXPECT_EQ(info.endReason, EndReason::CameraLost);
+    EXPECT_TRUE(info.cutShort);
+    EXPECT_GT(info.sampleCount, 30);
+    EXPECT_EQ(storage.queueLength(), 1);
+  }
+  EXPECT_NE(daemon.waitNotify("STATUS=fault", 5), "") << daemon.log();
+  EXPECT_TRUE(daemon.ledSeen("fault"));
+  // A press while in fault is refused: no new session.
+  daemon.press();
+  sleepFor(1.0);
+  EXPECT_FALSE(Storage(daemon.database()).session(2).has_value());
+  EXPECT_NE(daemon.log().find("button press refused: camera unavailable"), std::string::npos);
+  // The camera comes back: the daemon reconnects by itself and records again.
+  daemon.camera("replug");
+  EXPECT_NE(daemon.waitNotify("STATUS=idle", 10), "") << daemon.log();
+  daemon.press();
+  ASSERT_TRUE(waitFor(daemon.database(), 10, [](Storage& s) { return s.sampleCount(2) > 10; }))
+      << daemon.log();
+  EXPECT_TRUE(daemon.running());
+  EXPECT_EQ(daemon.terminate(), 0);
+  // The session open at SIGTERM is closed and kept, cut short by the shutdown.
+  Storage storage(daemon.database());
+  EXPECT_EQ(storage.session(2)->endReason, EndReason::Shutdown);
+  EXPECT_TRUE(storage.session(2)->cutShort);
+  EXPECT_EQ(storage.session(2)->state, SessionState::Queued);
+  EXPECT_EQ(storage.queueLength(), 2);
+}
+
+TEST(ArmcapdSystem, MaximumDurationEndsTheSession) {
+  Armcapd daemon("maxduration");
+  daemon.schedule = windowAwayFromNow();
+  daemon.maxDuration_s = 3;
+  daemon.start();
+  ASSERT_NE(daemon.waitNotify("READY=1"), "") << daemon.log();
+  daemon.press();
+  ASSERT_TRUE(waitFor(daemon.database(), 15, [](Storage& s) {
+    return s.session(1) && s.session(1)->state == SessionState::Queued;
+  })) << daemon.log();
+  const SessionInfo info = *Storage(daemon.database()).session(1);
+  EXPECT_EQ(info.endReason, EndReason::MaxDuration);
+  EXPECT_NEAR(info.duration_s, 3.0, 0.7);
+  EXPECT_EQ(daemon.terminate(), 0);
+}
+
+TEST(ArmcapdSystem, MissingCameraAtStartIsAFaultNotAnExit) {
+  Armcapd daemon("nocamera");
+  daemon.cameraBackend = "replay";
+  daemon.extraCamera = "path = \"/nonexistent/recording\"\n";
+  daemon.start();
+  const std::string ready = daemon.waitNotify("READY=1");
+  ASSERT_NE(ready, "") << daemon.log();
+  EXPECT_NE(ready.find("STATUS=fault"), std::string::npos) << ready;
+  EXPECT_TRUE(daemon.ledSeen("fault"));
+  daemon.press();
+  sleepFor(0.5);
+  EXPECT_TRUE(daemon.running());
+  EXPECT_FALSE(Storage(daemon.database()).session(1).has_value());
+  EXPECT_EQ(daemon.terminate(), 0);
+}
+
+TEST(ArmcapdSystem, SighupReloadsLiveKeysAndNamesTheOthers) {
+  Armcapd daemon("sighup");
+  daemon.schedule = windowAwayFromNow();
+  daemon.start();
+  ASSERT_NE(daemon.waitNotify("READY=1"), "") << daemon.log();
+  daemon.maxDuration_s = 2;              // live
+  daemon.extraCamera = "subject = 2\n";  // needs a restart
+  daemon.writeConfig();
+  daemon.hangUp();
+  sleepFor(1.0);
+  EXPECT_NE(daemon.log().find("configuration reloaded"), std::string::npos) << daemon.log();
+  EXPECT_NE(daemon.log().find("[camera] changed but need a restart"), std::string::npos)
+      << daemon.log();
+  daemon.press();  // the new maximum applies to this session
+  ASSERT_TRUE(waitFor(daemon.database(), 10, [](Storage& s) {
+    return s.session(1) && s.session(1)->endReason == EndReason::MaxDuration;
+  })) << daemon.log();
+  // A broken file is refused and the daemon keeps running on the old settings.
+  std::ofstream(daemon.dir() / "armcapd.toml") << "[jobs]\nschedule = \"soon\"\n";
+  daemon.hangUp();
+  sleepFor(0.5);
+  EXPECT_NE(daemon.log().find("configuration not reloaded"), std::string::npos);
+  EXPECT_TRUE(daemon.running());
+  EXPECT_EQ(daemon.terminate(), 0);
+}
+
+// kill -9 at random moments, over and over: the database stays intact, no committed frame
+// is lost, cut sessions are interrupted and stay processable, and no queued job is lost.
+TEST(ArmcapdSystem, KillNineAtRandomMomentsLosesNothingCommitted) {
+  Armcapd daemon("kill9");
+  daemon.schedule = windowAwayFromNow();  // jobs accumulate: none may vanish
+  std::mt19937 random(20261212);
+  std::vector<int64_t> committedBeforeKill;
+  const int rounds = 6;
+  for (int round = 0; round < rounds; ++round) {
+    daemon.start();
+    ASSERT_NE(daemon.waitNotify("READY=1"), "") << daemon.log();
+    daemon.press();
+    const int64_t session = round + 1;
+    ASSERT_TRUE(waitFor(daemon.database(), 10, [&](Storage& s) {
+      return s.session(session).has_value();
+    })) << daemon.log();
+    sleepFor(0.5 + (random() % 2500) / 1000.0);
+    const int64_t committed = Storage(daemon.database()).sampleCount(session);
+    daemon.kill9();
+    committedBeforeKill.push_back(committed);
+
+    Storage storage(daemon.database());
+    ASSERT_EQ(storage.integrityCheck(), "ok") << "round " << round;
+    EXPECT_GE(storage.sampleCount(session), committed) << "round " << round;
+  }
+  // One more start runs the recovery of the last kill.
+  daemon.start();
+  ASSERT_NE(daemon.waitNotify("READY=1"), "") << daemon.log();
+  EXPECT_EQ(daemon.terminate(), 0);
+  Storage storage(daemon.database());
+  EXPECT_EQ(storage.integrityCheck(), "ok");
+  for (int round = 0; round < rounds; ++round) {
+    const auto info = storage.session(round + 1);
+    ASSERT_TRUE(info);
+    EXPECT_EQ(info->state, SessionState::Interrupted) << "session " << round + 1;
+    EXPECT_TRUE(info->cutShort);
+    EXPECT_GE(info->sampleCount, committedBeforeKill[round]);
+    const auto job = storage.jobForSession(round + 1);
+    ASSERT_TRUE(job) << "session " << round + 1 << " has no job";
+    EXPECT_EQ(job->state, JobState::Queued);
+  }
+  EXPECT_EQ(storage.queueLength(), rounds);
+  EXPECT_NE(daemon.log().find("recovered after an unclean stop"), std::string::npos);
+}
