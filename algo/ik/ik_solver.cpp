@@ -14,7 +14,7 @@
 //      neighbour) are exact for it. Only samples whose neighbourhood changed are re-solved.
 //      Sweeping converges to the joint optimum where the coupling constraints are inactive.
 //   3. Where (2c) is active or (2b) close to its limit, moving one sample at a time can stall,
-//      so overlapping windows of W samples (default 10, i.e. 40 variables) are re-solved
+//      so overlapping windows of W samples (default 6, i.e. 24 variables) are re-solved
 //      jointly by SLSQP with the samples just outside held fixed (continuity at the seams),
 //      warm-started from the sweep result. A window's result is kept only if it is feasible
 //      and not worse.

@@ -81,7 +81,7 @@ struct IkSettings {
   /// coupling constraints (2b, 2c) are active.
   int maxSweeps = 6;
   double sweepRelativeTolerance = 1e-6;  ///< stop sweeping when J improves less than this
-  int refinementWindowSamples = 10;      ///< free samples per refinement window
+  int refinementWindowSamples = 6;       ///< free samples per refinement window
   bool refineWindows = true;             ///< false: sweeps only (for comparisons)
   int maxIterationsPerSample = 100;
   int maxIterationsPerWindow = 300;
