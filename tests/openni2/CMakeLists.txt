@@ -17,7 +17,8 @@ if(ARMCAP_WITH_OPENNI2)
 
   add_library(ArmcapVirtual MODULE virtual_driver.cpp)
   target_include_directories(ArmcapVirtual SYSTEM PRIVATE ${OPENNI2_INCLUDE_DIRS})
-  target_link_libraries(ArmcapVirtual PRIVATE Threads::Threads armcap_warnings)
+  target_link_libraries(ArmcapVirtual PRIVATE Threads::Threads opencv_core opencv_imgcodecs
+                        armcap_warnings)
   set_target_properties(ArmcapVirtual PROPERTIES PREFIX "lib" SUFFIX ".so.0"
                         LIBRARY_OUTPUT_DIRECTORY ${sandbox}/OpenNI2/Drivers)
 
@@ -27,6 +28,13 @@ if(ARMCAP_WITH_OPENNI2)
   set_target_properties(openni2_virtual_test PROPERTIES BUILD_RPATH ${sandbox})
   target_link_libraries(openni2_virtual_test PRIVATE -Wl,--enable-new-dtags)
   add_dependencies(openni2_virtual_test ArmcapVirtual)
+
+  # Real frames from a recording directory -> virtual device -> .oni -> replay.
+  armcap_test(oni_recording_test SOURCES oni_recording_test.cpp LIBS hal_openni2 hal_replay
+              LABELS system TIMEOUT 120)
+  set_target_properties(oni_recording_test PROPERTIES BUILD_RPATH ${sandbox})
+  target_link_libraries(oni_recording_test PRIVATE -Wl,--enable-new-dtags)
+  add_dependencies(oni_recording_test ArmcapVirtual)
 
   armcap_test(openni2_support_test SOURCES openni2_support_test.cpp LIBS hal_openni2
               LABELS unit)

@@ -8,18 +8,26 @@
 //   unplug              unplugged: disconnect events, no frames; clearing it plugs it back in
 //   busy                deviceOpen fails as when another process holds the USB interface
 //   denied              deviceOpen fails as when the USB node is not accessible (no udev rule)
+// With ARMCAP_VCAM_RECORDING naming a recording directory (spec/recording.md, 640x480),
+// the device serves its frames instead of the scene, in order and then again, at the
+// recording's own time offsets: real images through the whole OpenNI2 path.
 #define XN_NEW(type, ...) new type(__VA_ARGS__)
 #define XN_DELETE(p) delete (p)
 #include <Driver/OniDriverAPI.h>
 
 #include "virtual_scene.h"
 
+#include <opencv2/core.hpp>
+#include <opencv2/imgcodecs.hpp>
+
 #include <atomic>
 #include <chrono>
+#include <cmath>
 #include <cstdlib>
 #include <cstring>
 #include <fstream>
 #include <mutex>
+#include <sstream>
 #include <string>
 #include <thread>
 #include <vector>
@@ -40,6 +48,71 @@ std::string controlState() {
   std::string word;
   in >> word;
   return word;
+}
+
+// One frame of a recording directory, as the device serves it.
+struct RecordedFrame {
+  double time_s = 0;
+  std::vector<uint8_t> rgb;     // 640x480x3
+  std::vector<uint16_t> depth;  // 640x480, millimetres
+};
+
+// Reads "<timestamp_s> <relative path>" lines (recording.md); comments and blanks skipped.
+std::vector<std::pair<double, std::string>> readIndex(const std::string& path) {
+  std::vector<std::pair<double, std::string>> entries;
+  std::ifstream in(path);
+  std::string line;
+  while (std::getline(in, line)) {
+    if (line.empty() || line[0] == '#') continue;
+    std::istringstream fields(line);
+    double t = 0;
+    std::string file;
+    if (fields >> t >> file) entries.emplace_back(t, file);
+  }
+  return entries;
+}
+
+// The recording named by ARMCAP_VCAM_RECORDING, colour i paired with depth i; empty when
+// unset or unreadable (the scene is served then).
+std::vector<RecordedFrame> loadRecording() {
+  std::vector<RecordedFrame> frames;
+  const char* dir = std::getenv("ARMCAP_VCAM_RECORDING");
+  if (dir == nullptr) return frames;
+  const auto colors = readIndex(std::string(dir) + "/rgb.txt");
+  const auto depths = readIndex(std::string(dir) + "/depth.txt");
+  for (size_t i = 0; i < colors.size() && i < depths.size(); ++i) {
+    const cv::Mat bgr = cv::imread(std::string(dir) + "/" + colors[i].second, cv::IMREAD_COLOR);
+    const cv::Mat mm = cv::imread(std::string(dir) + "/" + depths[i].second, cv::IMREAD_UNCHANGED);
+    if (bgr.cols != 640 || bgr.rows != 480 || mm.size() != bgr.size() || mm.type() != CV_16UC1)
+      return {};
+    RecordedFrame f;
+    f.time_s = colors[i].first;
+    f.rgb.resize(640 * 480 * 3);
+    for (int p = 0; p < 640 * 480; ++p) {
+      const cv::Vec3b& c = bgr.at<cv::Vec3b>(p / 640, p % 640);
+      f.rgb[3 * p] = c[2];
+      f.rgb[3 * p + 1] = c[1];
+      f.rgb[3 * p + 2] = c[0];
+    }
+    f.depth.assign(mm.ptr<uint16_t>(0), mm.ptr<uint16_t>(0) + 640 * 480);
+    frames.push_back(std::move(f));
+  }
+  return frames;
+}
+
+const std::vector<RecordedFrame>& recording() {
+  static const std::vector<RecordedFrame> frames = loadRecording();
+  return frames;
+}
+
+// Device timestamp of frame n (1-based) of the recording, served in a loop.
+uint64_t recordingTimestampUs(int n) {
+  const auto& frames = recording();
+  const size_t i = static_cast<size_t>(n - 1) % frames.size();
+  const size_t pass = static_cast<size_t>(n - 1) / frames.size();
+  const double span_s = frames.back().time_s - frames.front().time_s + 1.0 / 30;
+  const double t_s = frames[i].time_s - frames.front().time_s + pass * span_s;
+  return armcap::testing::kFirstTimestamp_us + static_cast<uint64_t>(std::llround(t_s * 1e6));
 }
 
 const std::vector<OniVideoMode> kColorModes = {{ONI_PIXEL_FORMAT_RGB888, 640, 480, 30},
@@ -129,10 +202,18 @@ class VirtualStream : public oni::driver::StreamBase {
     OniFrame* frame = getServices().acquireFrame();
     if (frame == nullptr) return;
     const int w = mode_.resolutionX, h = mode_.resolutionY;
+    const bool fromRecording = !recording().empty() && w == 640 && h == 480;
+    const RecordedFrame* recorded =
+        fromRecording ? &recording()[static_cast<size_t>(n - 1) % recording().size()] : nullptr;
     for (int y = 0; y < h; ++y) {
       for (int x = 0; x < w; ++x) {
         const int sceneX = mirror_ ? w - 1 - x : x;
-        if (type_ == ONI_SENSOR_COLOR) {
+        if (recorded != nullptr && type_ == ONI_SENSOR_COLOR) {
+          std::memcpy(static_cast<uint8_t*>(frame->data) + 3 * (y * w + x),
+                      &recorded->rgb[3 * (y * w + sceneX)], 3);
+        } else if (recorded != nullptr) {
+          static_cast<uint16_t*>(frame->data)[y * w + x] = recorded->depth[y * w + sceneX];
+        } else if (type_ == ONI_SENSOR_COLOR) {
           colorRgb(n, sceneX, y, w, static_cast<uint8_t*>(frame->data) + 3 * (y * w + x));
         } else {
           static_cast<uint16_t*>(frame->data)[y * w + x] = depthMm(n, sceneX, y, w, registered);
@@ -141,7 +222,7 @@ class VirtualStream : public oni::driver::StreamBase {
     }
     frame->dataSize = w * h * (type_ == ONI_SENSOR_COLOR ? 3 : 2);
     frame->sensorType = type_;
-    frame->timestamp = timestampUs(n, mode_.fps);
+    frame->timestamp = recorded != nullptr ? recordingTimestampUs(n) : timestampUs(n, mode_.fps);
     frame->frameIndex = n;
     frame->width = w;
     frame->height = h;
