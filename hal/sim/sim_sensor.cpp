@@ -1,16 +1,23 @@
 // The Kinect v1 flaws applied to a ray-cast image: depth noise, quantisation, holes, colour.
 //
 // Magnitudes (SimEffects defaults) come from the real frames in tests/data, measured by
-// tests/sim/measure_kinect_frames.cpp (run it to regenerate the numbers quoted here):
-//  - pcl-kinect-frames/grabber_sequence (PrimeSense, 0.67-1.73 m): depth steps of 2.9 mm at
-//    1 m growing as z^2, i.e. a disparity step of 1/8 px with f b = 580 px x 0.075 m
-//    (Khoshelham & Elberink 2012 give the same model); 88% of pixels valid.
-//  - tum-frame: 174 distinct depth values over 1.46-9.33 m, as 1/8 px disparity levels predict.
-//  - five_people: holes on the left side of foreground silhouettes (the projector sits to the
-//    right of the IR camera) a few pixels to ~15 px wide, as shadowing predicts.
-// Frame-to-frame noise: Khoshelham & Elberink measure sigma_z = 1.5 mm at 1 m growing as
-// z^2 (4 cm at 5 m), i.e. a disparity sigma of ~0.07 px; the grabber frames bound it from
-// above (median 3-frame range 15 mm at 0.9-1.2 m, taken with a moving hand-held camera).
+// tests/sim/measure_kinect_frames.cpp (ctest -R KinectFrames -V prints these numbers):
+//  - pcl-kinect-frames/grabber_sequence (PrimeSense, 0.67-1.73 m): 88.3% valid; distinct
+//    depths 3.0 mm apart at 1 m, as a 1/8 px disparity step with f b = 580 px x 0.075 m
+//    predicts (2.87 mm; Khoshelham & Elberink 2012 give the same model).
+//  - tum-frame: 174 distinct depths over 1.46-9.33 m, where 1/8 px levels allow 200.
+//  - residual of a plane fitted to smooth 5x5 patches: 0.68 mm at 0.6-0.9 m, 1.22 mm at
+//    0.9-1.2 m, 1.93 mm at 1.2-1.8 m (grabber), 2.97 / 4.14 mm at 1.2-1.8 / 1.8-2.8 m
+//    (five_people). Mostly quantisation: the per-pixel noise left is ~0.03 px of
+//    disparity (0.8 mm at 1.05 m). The rest of Khoshelham & Elberink's 1.5 mm at 1 m
+//    (0.067 px) is smooth over the correlation window: disparityNoise_px on an 8 px grid.
+//    The simulator measured the same way: 2.47 mm at 1.2-1.8 m (the markers' range),
+//    7.25 mm at 1.8-2.8 m (its wall at 2.6 m: noisier than the real 4.14 mm).
+//  - five_people: silhouette holes mostly on the left of the nearer surface (5568 vs 3290
+//    px), as a projector to the right of the IR camera casts them; 77.8% valid (a deep
+//    corridor). The grabber frames' few edges show the other side (a mirrored stream?).
+// The grabber frames' 3-frame ranges (6 / 15 / 24 mm at 0.6-0.9 / 0.9-1.2 / 1.2-1.8 m) come
+// from a moving hand-held camera and only bound the temporal noise from above.
 #include "sim_internal.h"
 
 #include <algorithm>
