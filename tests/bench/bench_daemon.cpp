@@ -67,7 +67,7 @@ int main(int argc, char** argv) {
   std::printf("  %-34s %10lld\n", "samples stored in SQLite", static_cast<long long>(stored));
   std::printf("  %-34s %10llu\n", "frames dropped (must be 0)",
               static_cast<unsigned long long>(dropped));
-  std::printf("  %-34s %10.2f\n", "CPU per frame, capture thread [ms]",
+  std::printf("  %-34s %10.2f\n", "CPU per frame, tracking+queue [ms]",
               cs.sessionFrames ? 1e3 * cs.cpuTotal_s / cs.sessionFrames : 0.0);
   std::printf("  %-34s %10.2f\n", "wall per frame, mean [ms]",
               cs.sessionFrames ? 1e3 * cs.processTotal_s / cs.sessionFrames : 0.0);
@@ -78,9 +78,12 @@ int main(int argc, char** argv) {
   std::printf("  %-34s %10.2f\n", "SQLite time per batch, max [ms]", ws.maxBatch_ms);
   std::printf("  %-34s %10zu\n", "writer queue high-water [samples]", ws.maxQueueDepth);
   std::printf("  %-34s %10.1f\n", "peak memory (max RSS) [MB]", usage.ru_maxrss / 1024.0);
-  std::printf("  %-34s %10.2f\n", "process CPU, all threads [s]",
-              usage.ru_utime.tv_sec + usage.ru_stime.tv_sec +
-                  1e-6 * (usage.ru_utime.tv_usec + usage.ru_stime.tv_usec));
+  const double processCpu_s = usage.ru_utime.tv_sec + usage.ru_stime.tv_sec +
+                              1e-6 * (usage.ru_utime.tv_usec + usage.ru_stime.tv_usec);
+  std::printf("  %-34s %10.2f\n", "process CPU, all threads [s]", processCpu_s);
+  // Includes the simulator's rendering inside read(): a real camera costs far less there.
+  std::printf("  %-34s %10.2f\n", "process CPU per frame [ms]",
+              sessionFrames ? 1e3 * processCpu_s / sessionFrames : 0.0);
   std::filesystem::remove_all(dir);
   return 0;
 }
