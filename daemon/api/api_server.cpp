@@ -438,6 +438,12 @@ void ApiServer::start() {
 
   const int threads = d.settings.threads > 0 ? d.settings.threads : 1;
   d.server->new_task_queue = [threads] { return new httplib::ThreadPool(threads); };
+  // httplib's default adds SO_REUSEPORT, which lets a second process bind the same port and
+  // take a share of the clinicians' connections (and their tokens): SO_REUSEADDR only.
+  d.server->set_socket_options([](socket_t sock) {
+    int yes = 1;
+    setsockopt(sock, SOL_SOCKET, SO_REUSEADDR, &yes, sizeof yes);
+  });
   d.server->set_tcp_nodelay(true);  // platform.md: 26 ms per keep-alive request without it
   d.server->set_payload_max_length(d.settings.maxBody_bytes);
   const auto timeout = std::chrono::duration<double>(d.settings.readTimeout_s);
@@ -482,6 +488,10 @@ void ApiServer::stop() {
   }
   if (d.server) d.server->stop();
   if (d.listener.joinable()) d.listener.join();
+  if (d.server) {  // a stale api.port would point scripts at a port someone else may own
+    std::error_code ec;
+    std::filesystem::remove(d.settings.stateDir + "/api.port", ec);
+  }
   d.server.reset();
   std::lock_guard<std::mutex> lock(d.poolMutex);
   d.pool.clear();

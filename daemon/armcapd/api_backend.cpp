@@ -4,8 +4,6 @@
 #include <armcap/daemon/log.h>
 #include <armcap/daemon/storage.h>
 
-#include <atomic>
-
 namespace armcap::daemon {
 
 namespace {
@@ -107,19 +105,18 @@ int runApplianceWithApi(Appliance& appliance, const DaemonConfig& config) {
   const std::unique_ptr<ApiBackend> backend =
       makeApplianceApiBackend(appliance, config.databasePath());
   ApiServer server(apiSettingsFrom(config), *backend);
-  std::atomic<bool> apiFailed{false};
   appliance.post([&] {
     try {
       server.start();
     } catch (const std::exception& e) {
-      logError("api: %s", e.what());
-      apiFailed = true;
-      appliance.requestShutdown();
+      // "Log a problem and carry on": the button, capture and the nightly jobs do not need
+      // the dashboard, and a taken port must not cost a clinic its recordings.
+      logError("api: %s; running without the REST API", e.what());
     }
   });
   const int rc = appliance.run();
   server.stop();
-  return apiFailed ? 1 : rc;
+  return rc;
 }
 
 }  // namespace armcap::daemon

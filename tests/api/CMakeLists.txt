@@ -1,0 +1,20 @@
+# tests/api: armcapd's REST API and dashboard (issue 7).
+armcap_test(api_unit_test
+  SOURCES api_unit_test.cpp
+  LIBS daemon_api
+  LABELS unit)
+
+# The real armcapd on loopback (sim camera, sim GPIO, port 0): endpoints, auth, TLS, errors.
+armcap_test(api_system_test
+  SOURCES api_system_test.cpp
+  LIBS PkgConfig::HTTPLIB nlohmann_json::nlohmann_json
+  LABELS system
+  TIMEOUT 600)
+add_dependencies(api_system_test armcapd)
+
+# The dashboard in a real headless browser (Debian's chromium); skips when it is missing.
+add_test(NAME api_dashboard_browser_test
+         COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/dashboard_browser_test.sh
+                 $<TARGET_FILE:armcapd> ${CMAKE_CURRENT_BINARY_DIR}/artefacts)
+set_tests_properties(api_dashboard_browser_test PROPERTIES LABELS system TIMEOUT 300
+                     SKIP_RETURN_CODE 77)

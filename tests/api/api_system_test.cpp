@@ -1,0 +1,385 @@
+// The REST API of the real armcapd over loopback HTTP(S): every endpoint, auth, TLS, errors.
+#include "api_daemon.h"
+
+#include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
+
+#include <sys/stat.h>
+
+#include <cstdlib>
+#include <regex>
+
+using armcap::test::ApiDaemon;
+using armcap::test::sleepFor;
+using json = nlohmann::json;
+
+namespace {
+
+json body(const httplib::Result& res) { return json::parse(res->body); }
+
+// Polls GET /api/v1/sessions/{id} until its state is `state` (or timeout_s passes).
+bool waitForState(httplib::Client& cli, int64_t id, const std::string& state, double timeout_s) {
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::duration<double>(timeout_s);
+  while (std::chrono::steady_clock::now() < deadline) {
+    const auto res = cli.Get("/api/v1/sessions/" + std::to_string(id));
+    if (res && res->status == 200 && body(res)["session"]["state"] == state) return true;
+    sleepFor(0.25);
+  }
+  return false;
+}
+
+// Whether the LED reads `lit` at least once within 3 s (patterns blink; levels are sampled).
+bool ledSeen(httplib::Client& cli, const std::string& led, bool lit) {
+  for (int i = 0; i < 60; ++i) {
+    const auto res = cli.Get("/api/v1/status");
+    if (res && res->status == 200 && body(res)["leds"][led] == lit) return true;
+    sleepFor(0.05);
+  }
+  return false;
+}
+
+// Expects an error status with the JSON body of spec/daemon.md.
+void expectError(const httplib::Result& res, int status, const std::string& where) {
+  ASSERT_TRUE(res) << where << ": no answer";
+  EXPECT_EQ(res->status, status) << where << ": " << res->body;
+  EXPECT_EQ(res->get_header_value("Content-Type"), "application/json") << where;
+  const json error = json::parse(res->body, nullptr, false);
+  ASSERT_TRUE(error.is_object()) << where << ": " << res->body;
+  EXPECT_TRUE(error.contains("error") && error.contains("detail")) << where << ": " << res->body;
+}
+
+class ApiSystem : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    daemon_ = std::make_unique<ApiDaemon>(
+        ::testing::UnitTest::GetInstance()->current_test_info()->name());
+    ASSERT_TRUE(daemon_->start()) << daemon_->log();
+    cli_ = daemon_->client();
+    // The API is up before READY; the tests start from an idle box with its camera streaming.
+    for (int i = 0; i < 300; ++i) {
+      const auto res = cli_->Get("/api/v1/status");
+      if (res && res->status == 200 && body(res)["state"] == "idle") return;
+      sleepFor(0.05);
+    }
+    FAIL() << "armcapd did not become idle:\n" << daemon_->log();
+  }
+  void TearDown() override {
+    if (daemon_->running()) {
+      EXPECT_EQ(daemon_->terminate(), 0) << daemon_->log();
+    }
+  }
+
+  // Records for about seconds through the API and waits until the session is processed.
+  int64_t recordProcessedSession(double seconds) {
+    const auto started = cli_->Post("/api/v1/sessions/start", "", "application/json");
+    EXPECT_TRUE(started && started->status == 201) << (started ? started->body : "no answer");
+    const int64_t id = body(started)["session_id"];
+    sleepFor(seconds);
+    const auto stopped = cli_->Post("/api/v1/sessions/stop", "", "application/json");
+    EXPECT_TRUE(stopped && stopped->status == 200);
+    EXPECT_TRUE(waitForState(*cli_, id, "done", 120)) << daemon_->log();
+    return id;
+  }
+
+  std::unique_ptr<ApiDaemon> daemon_;
+  std::unique_ptr<httplib::Client> cli_;
+};
+
+TEST_F(ApiSystem, HealthzNeedsNoTokenEverythingElseDoes) {
+  // The token file: 64 hex digits from getrandom, readable by the daemon's user only.
+  struct stat info {};
+  ASSERT_EQ(::stat((daemon_->stateDir() / "api.token").c_str(), &info), 0);
+  EXPECT_EQ(info.st_mode & 0777, 0600);
+  EXPECT_TRUE(std::regex_match(daemon_->token(), std::regex("[0-9a-f]{64}")));
+
+  const auto anonymous = daemon_->client("");
+  const auto health = anonymous->Get("/healthz");
+  ASSERT_TRUE(health);
+  EXPECT_EQ(health->status, 200);
+
+  for (const char* path : {"/api/v1/status", "/api/v1/sessions", "/api/v1/sessions/1",
+                           "/api/v1/sessions/1/angles.csv", "/metrics"}) {
+    expectError(anonymous->Get(path), 401, std::string("no token ") + path);
+    const auto wrong = daemon_->client(std::string(64, '0'));
+    expectError(wrong->Get(path), 401, std::string("wrong token ") + path);
+    const auto prefix = daemon_->client(daemon_->token().substr(0, 63));
+    expectError(prefix->Get(path), 401, std::string("63-digit prefix ") + path);
+  }
+  expectError(anonymous->Post("/api/v1/sessions/start", "", "application/json"), 401, "start");
+  expectError(anonymous->Delete("/api/v1/sessions/1"), 401, "delete");
+  EXPECT_EQ(anonymous->Get("/api/v1/status")->get_header_value("WWW-Authenticate"),
+            "Bearer realm=\"armcapd\"");
+  // Nothing was started by the refused requests.
+  EXPECT_EQ(body(cli_->Get("/api/v1/status"))["state"], "idle");
+}
+
+TEST_F(ApiSystem, StatusReportsStateLedsVersionAndCamera) {
+  EXPECT_TRUE(ledSeen(*cli_, "ready", true));  // READY follows the camera's first frames
+  const auto res = cli_->Get("/api/v1/status");
+  ASSERT_TRUE(res);
+  ASSERT_EQ(res->status, 200);
+  const json s = body(res);
+  EXPECT_EQ(s["state"], "idle");
+  EXPECT_EQ(s["version"], "0.1.0");
+  EXPECT_GE(s["uptime_s"].get<double>(), 0.0);
+  EXPECT_LT(s["uptime_s"].get<double>(), 60.0);
+  EXPECT_EQ(s["queue"], 0);
+  EXPECT_TRUE(s["camera"]["ok"].get<bool>());
+  EXPECT_TRUE(s["storage"]["ok"].get<bool>());
+  EXPECT_FALSE(s["leds"]["recording"].get<bool>());
+  EXPECT_FALSE(s["leds"]["fault"].get<bool>());
+  EXPECT_TRUE(s["session"].is_null());
+  EXPECT_EQ(s["samples_dropped"], 0);
+}
+
+TEST_F(ApiSystem, SessionLifecycleExportsAndDelete) {
+  // Start: 201 with the id; a second start is refused with the reason.
+  const auto started = cli_->Post("/api/v1/sessions/start", "", "application/json");
+  ASSERT_TRUE(started);
+  ASSERT_EQ(started->status, 201) << started->body;
+  const int64_t id = body(started)["session_id"];
+  EXPECT_GT(id, 0);
+  expectError(cli_->Post("/api/v1/sessions/start", "", "application/json"), 409, "second start");
+  const json recording = body(cli_->Get("/api/v1/status"));
+  EXPECT_EQ(recording["state"], "recording");
+  EXPECT_EQ(recording["session"]["id"], id);
+  EXPECT_TRUE(ledSeen(*cli_, "recording", true));
+  expectError(cli_->Delete("/api/v1/sessions/" + std::to_string(id)), 409, "delete recording");
+  expectError(cli_->Get("/api/v1/sessions/" + std::to_string(id) + "/angles.csv"), 404,
+              "file before processing");
+  const json listed = body(cli_->Get("/api/v1/sessions"));
+  ASSERT_EQ(listed["sessions"].size(), 1u);
+  EXPECT_EQ(listed["sessions"][0]["state"], "recording");
+
+  sleepFor(6);
+  const auto stopped = cli_->Post("/api/v1/sessions/stop", "", "application/json");
+  ASSERT_TRUE(stopped);
+  EXPECT_EQ(stopped->status, 200) << stopped->body;
+  EXPECT_EQ(body(stopped)["session_id"], id);
+  expectError(cli_->Post("/api/v1/sessions/stop", "", "application/json"), 409, "second stop");
+  ASSERT_TRUE(waitForState(*cli_, id, "done", 120)) << daemon_->log();
+
+  // Detail: metadata, report, per-joint summary and the plotted series.
+  const json detail = body(cli_->Get("/api/v1/sessions/" + std::to_string(id)));
+  EXPECT_EQ(detail["session"]["end_reason"], "api");
+  EXPECT_NEAR(detail["session"]["duration_s"].get<double>(), 6.0, 1.5);
+  EXPECT_EQ(detail["report"]["armcap_version"], "0.1.0");
+  ASSERT_EQ(detail["joints"].size(), 4u);
+  for (const json& joint : detail["joints"]) {
+    // The simulated protocol moves every joint (kinematics.md limits bound the numbers).
+    EXPECT_GT(joint["range_deg"].get<double>(), 0.5) << joint;
+    EXPECT_LT(joint["range_deg"].get<double>(), 200.0) << joint;
+    EXPECT_GT(joint["peak_velocity_deg_s"].get<double>(), 0.5) << joint;
+    EXPECT_LT(joint["peak_velocity_deg_s"].get<double>(), 1000.0) << joint;
+  }
+  const size_t samples = detail["series"]["time_s"].size();
+  EXPECT_GT(samples, 100u);  // 6 s at the 30 Hz grid
+  EXPECT_EQ(detail["series"]["angles_deg"]["elbow_flexion"].size(), samples);
+  EXPECT_EQ(detail["series"]["hand_m"]["x"].size(), samples);
+  EXPECT_EQ(detail["files"].size(), 4u);
+
+  // The list: state done, a quality summary.
+  const json list = body(cli_->Get("/api/v1/sessions?limit=10"));
+  ASSERT_EQ(list["sessions"].size(), 1u);
+  EXPECT_EQ(list["sessions"][0]["state"], "done");
+  EXPECT_GT(list["sessions"][0]["quality"]["estimated_fraction"].get<double>(), 0.9);
+
+  // The files of cli.md with their media types and attachment names.
+  const std::string base = "/api/v1/sessions/" + std::to_string(id) + "/";
+  const struct {
+    const char* name;
+    const char* type;
+    const char* begins;
+  } files[] = {
+      {"angles.csv", "text/csv; charset=utf-8",
+       "time_s,shoulder_flexion_deg,shoulder_abduction_deg,shoulder_rotation_deg,elbow_flexion_"
+       "deg\n"},
+      {"angles.mot", "text/plain; charset=utf-8", ""},
+      {"markers.trc", "text/plain; charset=utf-8", "PathFileType\t4"},
+      {"report.json", "application/json", "{"},
+  };
+  for (const auto& f : files) {
+    const auto res = cli_->Get(base + f.name);
+    ASSERT_TRUE(res);
+    ASSERT_EQ(res->status, 200) << f.name;
+    EXPECT_EQ(res->get_header_value("Content-Type"), f.type) << f.name;
+    EXPECT_EQ(res->get_header_value("Content-Disposition"),
+              "attachment; filename=\"session-" + std::to_string(id) + "-" + f.name + "\"");
+    EXPECT_EQ(res->body.rfind(f.begins, 0), 0u) << f.name << ": " << res->body.substr(0, 80);
+  }
+  const auto csv = cli_->Get(base + "angles.csv");
+  EXPECT_EQ(static_cast<size_t>(std::count(csv->body.begin(), csv->body.end(), '\n')), samples + 1);
+  EXPECT_TRUE(json::parse(cli_->Get(base + "report.json")->body).contains("range_of_motion"));
+  EXPECT_NE(cli_->Get(base + "angles.mot")->body.find("elbow_flex"), std::string::npos);
+
+  // Process again now: 202, queued, done again.
+  const auto queued = cli_->Post(base + "process", "", "application/json");
+  ASSERT_TRUE(queued);
+  EXPECT_EQ(queued->status, 202) << queued->body;
+  EXPECT_TRUE(waitForState(*cli_, id, "done", 120));
+
+  // Delete: 204, then the session and its files are gone.
+  const auto deleted = cli_->Delete("/api/v1/sessions/" + std::to_string(id));
+  ASSERT_TRUE(deleted);
+  EXPECT_EQ(deleted->status, 204) << deleted->body;
+  expectError(cli_->Get("/api/v1/sessions/" + std::to_string(id)), 404, "deleted session");
+  expectError(cli_->Get(base + "angles.csv"), 404, "deleted file");
+  expectError(cli_->Delete("/api/v1/sessions/" + std::to_string(id)), 404, "second delete");
+  EXPECT_EQ(body(cli_->Get("/api/v1/sessions"))["sessions"].size(), 0u);
+}
+
+TEST_F(ApiSystem, ListFiltersNewestFirstAndButtonSessionsAppear) {
+  // One session by the button, one by the API: both listed, newest first.
+  daemon_->press();
+  sleepFor(2.5);
+  daemon_->press();
+  sleepFor(1.2);  // a new session needs a second later start to sort apart
+  const int64_t second = recordProcessedSession(2.5);
+  const json all = body(cli_->Get("/api/v1/sessions"));
+  ASSERT_EQ(all["sessions"].size(), 2u) << all;
+  EXPECT_EQ(all["sessions"][0]["id"], second);
+  EXPECT_EQ(all["sessions"][1]["end_reason"], "button");
+  EXPECT_EQ(body(cli_->Get("/api/v1/sessions?limit=1"))["sessions"].size(), 1u);
+  EXPECT_EQ(body(cli_->Get("/api/v1/sessions?since=2000-01-01T00:00:00Z"))["sessions"].size(), 2u);
+  EXPECT_EQ(body(cli_->Get("/api/v1/sessions?since=2999-01-01"))["sessions"].size(), 0u);
+  const std::string started = all["sessions"][0]["started_at"];
+  EXPECT_EQ(body(cli_->Get("/api/v1/sessions?since=" + started))["sessions"].size(), 1u) << started;
+}
+
+TEST_F(ApiSystem, BadRequestsAreFourHundredsWithJsonBodies) {
+  expectError(cli_->Get("/api/v1/sessions?since=yesterday"), 400, "bad since");
+  expectError(cli_->Get("/api/v1/sessions?since=2026-13-01T00:00:00Z"), 400, "month 13");
+  expectError(cli_->Get("/api/v1/sessions?since=2026-12-01T00:00:00"), 400, "no zone");
+  expectError(cli_->Get("/api/v1/sessions?limit=0"), 400, "limit 0");
+  expectError(cli_->Get("/api/v1/sessions?limit=abc"), 400, "limit abc");
+  expectError(cli_->Get("/api/v1/sessions?limit=100000"), 400, "limit too big");
+  expectError(cli_->Get("/api/v1/sessions?colour=red"), 400, "unknown parameter");
+  expectError(cli_->Post("/api/v1/sessions/start", "{not json", "application/json"), 400,
+              "bad JSON");
+  expectError(cli_->Post("/api/v1/sessions/start", "[1,2]", "application/json"), 400, "JSON array");
+  expectError(cli_->Post("/api/v1/sessions/start", "{\"subjct\":1}", "application/json"), 400,
+              "unknown field");
+  expectError(
+      cli_->Post("/api/v1/sessions/start", std::string(100 * 1024, 'x'), "application/json"), 413,
+      "oversized body");
+  EXPECT_EQ(body(cli_->Get("/api/v1/status"))["state"], "idle");  // none of them started one
+
+  expectError(cli_->Get("/api/v1/sessions/999"), 404, "unknown id");
+  expectError(cli_->Get("/api/v1/sessions/999/angles.csv"), 404, "unknown id file");
+  expectError(cli_->Post("/api/v1/sessions/999/process", "", "application/json"), 404,
+              "unknown id process");
+  expectError(cli_->Delete("/api/v1/sessions/999"), 404, "unknown id delete");
+  expectError(cli_->Get("/api/v1/sessions/0"), 404, "id 0");
+  expectError(cli_->Get("/api/v1/sessions/abc"), 404, "id abc");
+  expectError(cli_->Get("/api/v1/sessions/99999999999999999999999"), 404, "huge id");
+  expectError(cli_->Get("/api/v1/sessions/1/secrets.txt"), 404, "unknown file");
+  expectError(cli_->Get("/api/v2/status"), 404, "unknown route");
+
+  const auto put = cli_->Put("/api/v1/status", "", "application/json");
+  expectError(put, 405, "PUT status");
+  EXPECT_EQ(put->get_header_value("Allow"), "GET");
+  expectError(cli_->Get("/api/v1/sessions/start"), 405, "GET start");
+  expectError(cli_->Delete("/api/v1/sessions"), 405, "DELETE list");
+  expectError(cli_->Post("/api/v1/sessions/1/angles.csv", "", "text/plain"), 405, "POST file");
+
+  // Still serving after all that.
+  EXPECT_EQ(cli_->Get("/healthz")->status, 200);
+  EXPECT_TRUE(daemon_->running());
+}
+
+TEST_F(ApiSystem, MetricsArePrometheusText) {
+  recordProcessedSession(2.5);
+  cli_->Get("/api/v1/sessions/424242");  // one 404 to count
+  const auto res = cli_->Get("/metrics");
+  ASSERT_TRUE(res);
+  ASSERT_EQ(res->status, 200);
+  EXPECT_EQ(res->get_header_value("Content-Type"), "text/plain; version=0.0.4; charset=utf-8");
+  const std::string& text = res->body;
+  std::smatch m;
+  ASSERT_TRUE(
+      std::regex_search(text, m, std::regex("\narmcap_frames_captured_total ([0-9.e+]+)\n")));
+  EXPECT_GT(std::stod(m[1]), 30.0);  // more than a second of frames
+  EXPECT_NE(text.find("\narmcap_samples_dropped_total 0\n"), std::string::npos);
+  EXPECT_NE(text.find("\narmcap_job_duration_seconds_count 1\n"), std::string::npos);
+  ASSERT_TRUE(std::regex_search(
+      text, m, std::regex("armcap_marker_present_fraction\\{marker=\"hand\"\\} ([0-9.e+-]+)")));
+  EXPECT_GT(std::stod(m[1]), 0.3);
+  EXPECT_LE(std::stod(m[1]), 1.0);
+  EXPECT_NE(text.find("armcap_http_requests_total{code=\"404\"} 1\n"), std::string::npos) << text;
+  EXPECT_TRUE(
+      std::regex_search(text, std::regex("armcap_http_requests_total\\{code=\"200\"\\} [1-9]")));
+  // Every sample line is "name{labels} value" after its HELP and TYPE.
+  std::istringstream lines(text);
+  for (std::string line; std::getline(lines, line);)
+    EXPECT_TRUE(std::regex_match(
+        line,
+        std::regex("# (HELP|TYPE) armcap_\\w+ .+|armcap_\\w+(\\{\\w+=\"[^\"]*\"\\})? [-0-9.e+]+")))
+        << line;
+}
+
+TEST_F(ApiSystem, DashboardIsServedWithoutTokenAndApiPortGoesAway) {
+  const auto anonymous = daemon_->client("");
+  const auto page = anonymous->Get("/");
+  ASSERT_TRUE(page);
+  EXPECT_EQ(page->status, 200);
+  EXPECT_EQ(page->get_header_value("Content-Type"), "text/html; charset=utf-8");
+  EXPECT_NE(page->body.find("<script src=\"/app.js\">"), std::string::npos);
+  EXPECT_EQ(page->body.find("http://"), std::string::npos);  // no CDN: the kiosk may be offline
+  EXPECT_EQ(page->body.find("https://"), std::string::npos);
+  const auto js = anonymous->Get("/app.js");
+  ASSERT_TRUE(js);
+  EXPECT_EQ(js->get_header_value("Content-Type"), "text/javascript; charset=utf-8");
+  EXPECT_NE(js->body.find("Authorization"), std::string::npos);
+  EXPECT_EQ(anonymous->Get("/style.css")->status, 200);
+
+  EXPECT_EQ(daemon_->terminate(), 0) << daemon_->log();
+  EXPECT_FALSE(std::filesystem::exists(daemon_->stateDir() / "api.port"));
+  EXPECT_NE(daemon_->log().find("api: listening on http://127.0.0.1:"), std::string::npos);
+}
+
+TEST(ApiStartup, TakenPortIsLoggedAndTheApplianceRunsOn) {
+  ApiDaemon first("taken-first");
+  ASSERT_TRUE(first.start());
+  ApiDaemon second("taken-second");
+  second.listen = "127.0.0.1:" + std::to_string(first.port());
+  EXPECT_FALSE(second.start(8));  // never writes api.port
+  EXPECT_TRUE(second.running()) << second.log();
+  EXPECT_NE(second.log().find("cannot bind"), std::string::npos) << second.log();
+  EXPECT_EQ(second.terminate(), 0);
+  EXPECT_EQ(first.terminate(), 0);
+}
+
+TEST(ApiTls, HttpsWithSelfSignedCertificate) {
+  if (std::system("command -v openssl >/dev/null 2>&1") != 0)
+    GTEST_SKIP()
+        << "openssl is missing: cannot make a certificate (deploy/bootstrap.sh installs it)";
+  ApiDaemon daemon("tls");
+  const std::string cert = (daemon.dir() / "cert.pem").string();
+  const std::string key = (daemon.dir() / "key.pem").string();
+  const std::string command =
+      "openssl req -x509 -newkey rsa:2048 -nodes -days 2 -subj /CN=127.0.0.1"
+      " -addext subjectAltName=IP:127.0.0.1 -keyout " +
+      key + " -out " + cert + " >/dev/null 2>&1";
+  ASSERT_EQ(std::system(command.c_str()), 0);
+  daemon.tlsCert = cert;
+  daemon.tlsKey = key;
+  ASSERT_TRUE(daemon.start()) << daemon.log();
+  EXPECT_NE(daemon.log().find("api: listening on https://127.0.0.1:"), std::string::npos);
+
+  // Verified against the self-signed certificate as CA, host name checked.
+  const auto cli = daemon.client();
+  const auto status = cli->Get("/api/v1/status");
+  ASSERT_TRUE(status) << httplib::to_string(status.error());
+  EXPECT_EQ(status->status, 200);
+  EXPECT_EQ(body(status)["version"], "0.1.0");
+  expectError(daemon.client("")->Get("/api/v1/status"), 401, "https without token");
+
+  // Plain HTTP to the HTTPS port gets no HTTP answer.
+  httplib::Client plain("http://127.0.0.1:" + std::to_string(daemon.port()));
+  plain.set_read_timeout(3);
+  const auto refused = plain.Get("/healthz");
+  EXPECT_TRUE(!refused || refused->status != 200);
+  EXPECT_EQ(daemon.terminate(), 0) << daemon.log();
+}
+
+}  // namespace

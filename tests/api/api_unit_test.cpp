@@ -1,0 +1,88 @@
+// Unit tests of the API's pure pieces: ISO 8601 parameters, token file, constant-time compare.
+#include <armcap/daemon/api_server.h>
+
+#include <gtest/gtest.h>
+
+#include <sys/stat.h>
+#include <unistd.h>
+
+#include <filesystem>
+#include <fstream>
+
+using namespace armcap::daemon;
+namespace fs = std::filesystem;
+
+namespace {
+
+TEST(ParseIso8601, AcceptsUtcOffsetsFractionsAndDates) {
+  double t = 0;
+  ASSERT_TRUE(parseIso8601("2026-12-12T07:01:02Z", t));
+  EXPECT_DOUBLE_EQ(t, 1797058862.0);  // date -u -d 2026-12-12T07:01:02Z +%s
+  ASSERT_TRUE(parseIso8601("2026-12-12T08:01:02+01:00", t));
+  EXPECT_DOUBLE_EQ(t, 1797058862.0);
+  ASSERT_TRUE(parseIso8601("2026-12-12T02:31:02-04:30", t));
+  EXPECT_DOUBLE_EQ(t, 1797058862.0);
+  ASSERT_TRUE(parseIso8601("2026-12-12T07:01:02.25Z", t));
+  EXPECT_DOUBLE_EQ(t, 1797058862.25);
+  ASSERT_TRUE(parseIso8601("2026-12-12", t));
+  EXPECT_DOUBLE_EQ(t, 1797033600.0);
+  ASSERT_TRUE(parseIso8601("1970-01-01T00:00:00Z", t));
+  EXPECT_DOUBLE_EQ(t, 0.0);
+}
+
+TEST(ParseIso8601, RefusesAnythingElse) {
+  double t = 42;
+  for (const char* bad :
+       {"", "yesterday", "2026-12-12T07:01:02", "2026-12-12T07:01Z", "2026-13-01T00:00:00Z",
+        "2026-12-32", "2026-12-12T24:00:00Z", "2026-12-12T07:01:02.Z", "2026-12-12T07:01:02Zjunk",
+        "12/12/2026", "2026-12-12T07:01:02+1", "1969-12-31T23:59:59Z", "2026-1-01"})
+    EXPECT_FALSE(parseIso8601(bad, t)) << bad;
+  EXPECT_EQ(t, 42);  // untouched on failure
+}
+
+TEST(ConstantTimeEquals, ComparesWholeStrings) {
+  EXPECT_TRUE(constantTimeEquals("abcdef", "abcdef"));
+  EXPECT_TRUE(constantTimeEquals("", ""));
+  EXPECT_FALSE(constantTimeEquals("abcdef", "abcdeg"));
+  EXPECT_FALSE(constantTimeEquals("abcdef", "bbcdef"));
+  EXPECT_FALSE(constantTimeEquals("abcdef", "abcde"));
+  EXPECT_FALSE(constantTimeEquals("abcde", "abcdef"));
+  EXPECT_FALSE(constantTimeEquals("", "a"));
+  EXPECT_FALSE(constantTimeEquals(std::string("ab\0c", 4), "ab"));
+}
+
+class TokenFile : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    dir_ = fs::temp_directory_path() / ("armcap-api-token-" + std::to_string(::getpid()));
+    fs::remove_all(dir_);
+    fs::create_directories(dir_);
+  }
+  void TearDown() override { fs::remove_all(dir_); }
+  fs::path dir_;
+};
+
+TEST_F(TokenFile, CreatedOnceWith0600AndReadBack) {
+  const std::string path = (dir_ / "api.token").string();
+  const std::string token = loadOrCreateApiToken(path);
+  EXPECT_EQ(token.size(), 64u);
+  EXPECT_EQ(token.find_first_not_of("0123456789abcdef"), std::string::npos);
+  struct stat info {};
+  ASSERT_EQ(::stat(path.c_str(), &info), 0);
+  EXPECT_EQ(info.st_mode & 0777, 0600);
+  EXPECT_EQ(loadOrCreateApiToken(path), token);  // the same at the next start
+  const std::string other = loadOrCreateApiToken((dir_ / "other.token").string());
+  EXPECT_NE(other, token);  // 256 random bits: equal only if getrandom were broken
+}
+
+TEST_F(TokenFile, HandWrittenTokenIsTrimmedAndShortOnesRefused) {
+  const fs::path good = dir_ / "good.token";
+  std::ofstream(good) << "  correct-horse-battery-staple\n";
+  EXPECT_EQ(loadOrCreateApiToken(good.string()), "correct-horse-battery-staple");
+  const fs::path shortToken = dir_ / "short.token";
+  std::ofstream(shortToken) << "secret\n";
+  EXPECT_THROW(loadOrCreateApiToken(shortToken.string()), ApiError);
+  EXPECT_THROW(loadOrCreateApiToken((dir_ / "missing-dir" / "api.token").string()), ApiError);
+}
+
+}  // namespace
