@@ -25,9 +25,9 @@ struct SimCameraSettings {
   std::string controlFifo;  ///< fault injection (hal/camera_sim.h): unplug, replug, stall S
 };
 
-/// A recording on disk (spec/recording.md), played back.
+/// A recording on disk (spec/recording.md), played back; an .oni file goes to openni2.
 struct ReplayCameraSettings {
-  std::string path;  ///< the recording directory
+  std::string path;  ///< the recording directory, or an OpenNI2 .oni file
 };
 
 /// A PrimeSense-class device or an .oni file through OpenNI2.
@@ -36,12 +36,19 @@ struct OpenNI2CameraSettings {
   std::string serial;  ///< pick a device by serial number
 };
 
+/// A Kinect for Xbox 360 through libfreenect.
+struct FreenectCameraSettings {
+  int deviceIndex = 0;  ///< libfreenect's order when several are plugged in
+  std::string serial;   ///< or pick by serial number (wins over deviceIndex)
+};
+
 struct CameraSettings {
   std::string backend = "sim";  ///< "sim", "replay", "openni2", "freenect"
   bool realtime = true;         ///< pace frames at their timestamps (sim, replay)
   SimCameraSettings sim;
   ReplayCameraSettings replay;
   OpenNI2CameraSettings openni2;
+  FreenectCameraSettings freenect;
 };
 
 /// The camera the settings name, Closed (call open()). Errors are one line:
