@@ -52,7 +52,7 @@ token=$(cat "$work/state/api.token")
 url="http://127.0.0.1:$port"
 api() { curl -sf -H "Authorization: Bearer $token" "$@"; }
 
-# Two sessions: one left queued for the list, one processed for the plot.
+# One session recorded through the API and processed (jobs "immediate") for the plot.
 api -X POST -d '' "$url/api/v1/sessions/start" >/dev/null || fail "start refused"
 sleep 6
 id=$(api -X POST -d '' "$url/api/v1/sessions/stop" | sed -n 's/.*"session_id":\([0-9]*\).*/\1/p')
