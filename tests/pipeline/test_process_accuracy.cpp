@@ -1,0 +1,162 @@
+// `armcap process` end to end: simulate -> process -> eval on shortened trials of the paper's
+// protocol (targets of Table I with margin), the Fig. 5 occlusion, and its error paths.
+#include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
+
+#include <sys/wait.h>
+
+#include <algorithm>
+#include <cstdio>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+#include <string>
+
+namespace armcap {
+namespace {
+
+namespace fs = std::filesystem;
+
+const std::string kArmcap = std::string(ARMCAP_BINARY_DIR) + "/daemon/armcap/armcap";
+
+struct CommandRun {
+  int exitCode = -1;
+  std::string out, err;
+};
+
+// Runs `armcap ARGS`, capturing stdout and stderr into files of the work directory.
+CommandRun armcap(const std::string& args, const fs::path& work) {
+  const fs::path out = work / "stdout.txt", err = work / "stderr.txt";
+  const std::string command = kArmcap + " " + args + " > " + out.string() + " 2> " + err.string();
+  const int status = std::system(command.c_str());
+  CommandRun r;
+  r.exitCode = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+  auto slurp = [](const fs::path& p) {
+    std::ifstream in(p);
+    std::stringstream s;
+    s << in.rdbuf();
+    return s.str();
+  };
+  r.out = slurp(out);
+  r.err = slurp(err);
+  return r;
+}
+
+fs::path workDir(const std::string& name) {
+  const fs::path dir = fs::temp_directory_path() / ("armcap-test-process-" + name);
+  fs::remove_all(dir);
+  fs::create_directories(dir);
+  return dir;
+}
+
+// simulate -> process -> eval --json; returns the eval JSON.
+nlohmann::json simulateProcessEval(const fs::path& work, const std::string& simulateArgs) {
+  const CommandRun sim =
+      armcap("simulate --out " + (work / "rec").string() + " --quiet " + simulateArgs, work);
+  EXPECT_EQ(sim.exitCode, 0) << sim.err;
+  const CommandRun process = armcap(
+      "process " + (work / "rec").string() + " --out " + (work / "out").string() + " --quiet",
+      work);
+  EXPECT_EQ(process.exitCode, 0) << process.err;
+  const CommandRun eval = armcap("eval --json --truth " + (work / "rec/truth.csv").string() +
+                                     " --estimate " + (work / "out/angles.csv").string(),
+                                 work);
+  EXPECT_EQ(eval.exitCode, 0) << eval.err;
+  return nlohmann::json::parse(eval.out, nullptr, false);
+}
+
+const char* kJoints[4] = {"shoulder_flexion", "shoulder_abduction", "shoulder_rotation",
+                          "elbow_flexion"};
+
+TEST(ProcessAccuracy, ShortTrialMeetsTheTableOneTargetsWithMargin) {
+  // Target over the 8 full trials: RMS <= 2.0 deg and r >= 0.97 for every joint (the paper:
+  // 3.0-4.6 deg, r 0.88-0.96). One 14 s trial here, asserted with margin.
+  const fs::path work = workDir("trial");
+  const nlohmann::json eval =
+      simulateProcessEval(work, "--subject 3 --trial 2 --seed 302 --duration 14");
+  ASSERT_FALSE(eval.is_discarded());
+  for (const char* joint : kJoints) {
+    const nlohmann::json& j = eval["joints"][joint];
+    std::printf("%-20s RMS %.2f deg  NRMS %.2f %%  r %.4f\n", joint, j["rms_deg"].get<double>(),
+                j["nrms_percent"].get<double>(), j["pearson_r"].get<double>());
+    EXPECT_LE(j["rms_deg"].get<double>(), 1.6) << joint;
+    EXPECT_GE(j["pearson_r"].get<double>(), 0.98) << joint;
+  }
+  // report.json carries the tracking section with per-marker fractions summing to 1.
+  std::ifstream in(work / "out/report.json");
+  const nlohmann::json report = nlohmann::json::parse(in, nullptr, false);
+  ASSERT_FALSE(report.is_discarded());
+  const nlohmann::json& tracking = report["tracking"];
+  EXPECT_GT(tracking["input_frames"].get<int>(), 350);
+  EXPECT_NEAR(tracking["measured_rate_Hz"].get<double>(), 28.5, 2.0);
+  for (const char* marker : {"shoulder", "elbow", "hand"}) {
+    const nlohmann::json& m = tracking["markers"][marker];
+    EXPECT_NEAR(m["detected"].get<double>() + m["tracked"].get<double>() + m["lost"].get<double>(),
+                1.0, 1e-9)
+        << marker;
+    EXPECT_LT(m["lost"].get<double>(), 0.1) << marker;
+  }
+}
+
+TEST(ProcessAccuracy, ElbowCoveredFor150FramesIsBridgedByTheOcclusionIk) {
+  // Paper Fig. 5: the elbow marker hidden for 150 frames (5 s). Its samples are lost and left
+  // to the occlusion IK (cost 3 with pins 4a, 4b). With the hand alone the shoulder rotation
+  // is the one joint left to the regularity term: measured over the 16 s, RMS 0.47 / 0.77 /
+  // 4.69 / 0.86 deg and r >= 0.963 (theta1..theta4); asserted with margin.
+  const fs::path work = workDir("occlusion");
+  const nlohmann::json eval = simulateProcessEval(
+      work, "--subject 1 --trial 1 --seed 101 --duration 16 --occlude elbow:8:13");
+  ASSERT_FALSE(eval.is_discarded());
+  const double maxRms_deg[4] = {1.5, 1.5, 6.0, 1.5};
+  const double minR[4] = {0.99, 0.99, 0.94, 0.99};
+  for (int k = 0; k < 4; ++k) {
+    const nlohmann::json& j = eval["joints"][kJoints[k]];
+    std::printf("%-20s RMS %.2f deg  r %.4f\n", kJoints[k], j["rms_deg"].get<double>(),
+                j["pearson_r"].get<double>());
+    EXPECT_LE(j["rms_deg"].get<double>(), maxRms_deg[k]) << kJoints[k];
+    EXPECT_GE(j["pearson_r"].get<double>(), minR[k]) << kJoints[k];
+  }
+  std::ifstream in(work / "out/report.json");
+  const nlohmann::json report = nlohmann::json::parse(in, nullptr, false);
+  const nlohmann::json& elbow = report["tracking"]["markers"]["elbow"];
+  EXPECT_GE(elbow["lost"].get<double>(), 140.0 / 480);
+  EXPECT_GE(elbow["samples_left_to_occlusion_ik"].get<int>(), 140);
+}
+
+TEST(ProcessErrors, BadRecordingsAndSettingsGiveOneLineAndNonZeroExit) {
+  const fs::path work = workDir("errors");
+  const fs::path rec = work / "rec";
+  fs::create_directories(rec);
+  // No camera.json.
+  CommandRun r = armcap("process " + rec.string() + " --out " + (work / "out").string(), work);
+  EXPECT_EQ(r.exitCode, 1);
+  EXPECT_NE(r.err.find("camera.json"), std::string::npos) << r.err;
+  EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << r.err;
+  // A listed image that does not exist.
+  std::ofstream(rec / "camera.json")
+      << R"({"width":640,"height":480,"fx":525,"fy":525,"cx":319.5,"cy":239.5,"depth_factor":1000})";
+  std::ofstream(rec / "rgb.txt") << "0.0 rgb/0.png\n";
+  std::ofstream(rec / "depth.txt") << "0.0 depth/0.png\n";
+  r = armcap("process " + rec.string() + " --out " + (work / "out").string(), work);
+  EXPECT_EQ(r.exitCode, 1);
+  EXPECT_NE(r.err.find("rgb/0.png"), std::string::npos) << r.err;
+  EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << r.err;
+  // Impossible settings.
+  r = armcap("process " + rec.string() + " --out x --side up", work);
+  EXPECT_EQ(r.exitCode, 2) << r.err;
+  r = armcap("process " + rec.string() + " --out x --upper-arm-length 3", work);
+  EXPECT_EQ(r.exitCode, 2) << r.err;
+  std::ofstream(work / "bad.toml") << "[tracker]\nroi_upsample = 0\n";
+  r = armcap("process " + rec.string() + " --out x --config " + (work / "bad.toml").string(), work);
+  EXPECT_EQ(r.exitCode, 1);
+  EXPECT_NE(r.err.find("bad.toml:2: [tracker] roi_upsample"), std::string::npos) << r.err;
+  std::ofstream(work / "unknown.toml") << "[depth]\nsampling = \"mean\"\n";
+  r = armcap("process " + rec.string() + " --out x --config " + (work / "unknown.toml").string(),
+             work);
+  EXPECT_EQ(r.exitCode, 1);
+  EXPECT_NE(r.err.find("[depth] sampling"), std::string::npos) << r.err;
+}
+
+}  // namespace
+}  // namespace armcap
