@@ -8,18 +8,23 @@
 //   1. A causal pass: each sample alone (4 variables, SLSQP, analytic gradients from the
 //      Jacobians of arm_model.h), warm-started from the previous sample, regularised towards
 //      it, with (2a) as bounds and no (2c). Its velocities tell whether the movement itself
-//      is faster than θ̇max (then the limit is raised and the report says so).
+//      is faster than θ̇max (then the limit is raised and the report says so). Occluded
+//      samples are then re-solved from θref (cost 3), which knows both ends of the occlusion.
+//      A solve ending with a seen marker > 3 cm off restarts from the inverse geometric model.
 //   2. Gauss–Seidel sweeps, alternately forward and backward: each sample re-solved with
 //      both neighbours fixed, so the regularity, the pins and (2c) (as a box around each
 //      neighbour) are exact for it. Only samples whose neighbourhood changed are re-solved.
 //      Sweeping converges to the joint optimum where the coupling constraints are inactive.
+//      Where neighbours end up too far apart for (2c) (a strict limit below the movement's
+//      speed), a forward pass bounding each sample by its predecessor restores feasibility.
 //   3. Where (2c) is active or (2b) close to its limit, moving one sample at a time can stall,
 //      so overlapping windows of W samples (default 6, i.e. 24 variables) are re-solved
 //      jointly by SLSQP with the samples just outside held fixed (continuity at the seams),
 //      warm-started from the sweep result. A window's result is kept only if it is feasible
 //      and not worse.
 // Work is O(N) (a bounded number of sweeps, windows only where constraints bind) and memory
-// O(N); the test "windowed vs whole" holds the result within 1% of the whole SLSQP solve.
+// O(N): bench_ik measures 58-64 µs of CPU per sample from 10 s to 600 s (6 Hz low-passed
+// input), and test_ik_windowed holds J within 1% of the whole SLSQP solve (+0.37% at N=100).
 //
 // Constraint (2d) of the paper, (P4 + P5)² = l1 + l2, equates squared metres with metres and
 // is not what it means; its intent (constant segment lengths, Tao & Hu) holds by construction

@@ -5,10 +5,23 @@
 //   minimise  J = 1/N Σ_t [ α |Mk1(t) − P4(θ(t))|² / ΔM1 + β |Mk2(t) − P5(θ(t))|² / ΔM2 ]  cost (1)
 //              + 1/N Σ_t  w_s (dt_ref / dt)² |θ(t) − θ(t−1)|²                   temporal regularity
 //              + 1/N Σ_oc w_oc Σ_i ((θ_i(t) − θref_i(t)) / range_i)²           occlusion cost (3)
+//              + 1/N Σ_oc w_sw |P4(θ(t)) − E_ref(t)|² / l1²          hidden elbow: swivel reference
 //              + 1/N Σ_pins w_pin |P(θ(t)) − P_pin|² / l²                      pins (4a, 4b)
 //   subject to θmin ≤ θ ≤ θmax (2a), |Γ(θ, θ̇, θ̈)| ≤ Γmax (2b), |θ̇| ≤ θ̇max (2c).
 //
 // with α = 1/l1, β = 1/(l1 + l2) and the positions relative to the shoulder marker Mk3.
+// Readings of the paper, where it is ambiguous or odd:
+// - ΔM = max(Mk) − min(Mk) is the length of the per-axis range vector of the marker (one
+//   scalar per marker), floored at minMarkerRange_m.
+// - Cost (3)'s (θ − θ_oc)/θ_oc is undefined at 0 and not squared: we use squared deviations
+//   normalised by the joint range, towards θref = θ_oc (the estimate before the occlusion)
+//   blended in time towards the estimate after it (which (4b) pins the occlusion's end to).
+// - With the hand seen and the elbow hidden one degree of freedom is left (the elbow's swivel
+//   about the shoulder→hand axis); θref alone does not keep it, so the elbow point of the
+//   swivel blended between the occlusion's ends is also tracked softly (E_ref).
+// - Pins (4a, 4b) are stiff penalties on the occluded sample only (equalities on a point at
+//   a fixed distance from the shoulder are rank-deficient for SQP).
+// - (2d) holds by construction (fixed l1, l2); see ik_solver.cpp.
 // How it is solved in linear time is explained at the top of algo/ik/ik_solver.cpp.
 #pragma once
 
