@@ -82,6 +82,7 @@ class Armcapd {
   double maxDuration_s = 900;
   std::string cameraBackend = "sim";
   std::string extraCamera;
+  std::string watchdogUsec;  ///< "" = no watchdog (WATCHDOG_USEC unset)
 
   fs::path dir() const { return dir_; }
   std::string database() const { return (dir_ / "state" / "armcap.db").string(); }
@@ -112,6 +113,7 @@ class Armcapd {
       ::dup2(logFd, STDERR_FILENO);
       ::dup2(logFd, STDOUT_FILENO);
       ::setenv("NOTIFY_SOCKET", notifyPath_.c_str(), 1);
+      if (!watchdogUsec.empty()) ::setenv("WATCHDOG_USEC", watchdogUsec.c_str(), 1);
       ::execl(kArmcapd.c_str(), kArmcapd.c_str(), "--config", configPath.c_str(), nullptr);
       ::_exit(127);
     }
@@ -449,4 +451,35 @@ TEST(ArmcapdSystem, KillNineAtRandomMomentsLosesNothingCommitted) {
   }
   EXPECT_EQ(storage.queueLength(), rounds);
   EXPECT_NE(daemon.log().find("recovered after an unclean stop"), std::string::npos);
+}
+
+TEST(ArmcapdSystem, WatchdogIsFedWhileTheThreadsRun) {
+  Armcapd daemon("watchdog");
+  daemon.schedule = windowAwayFromNow();
+  daemon.watchdogUsec = "1000000";  // WatchdogSec=1: pings every 0.5 s
+  daemon.start();
+  ASSERT_NE(daemon.waitNotify("READY=1"), "") << daemon.log();
+  EXPECT_NE(daemon.waitNotify("WATCHDOG=1", 3), "");
+  EXPECT_NE(daemon.waitNotify("WATCHDOG=1", 3), "");
+  EXPECT_EQ(daemon.terminate(), 0);
+}
+
+TEST(ArmcapdSystem, StalledCameraCutsTheSessionAndRecovers) {
+  Armcapd daemon("stall");
+  daemon.schedule = windowAwayFromNow();
+  daemon.start();
+  ASSERT_NE(daemon.waitNotify("READY=1"), "") << daemon.log();
+  daemon.press();
+  ASSERT_TRUE(waitFor(daemon.database(), 10, [](Storage& s) { return s.sampleCount(1) > 10; }));
+  daemon.camera("stall 4");  // no frames for 4 s; [camera] stall_timeout_s is 2 s
+  ASSERT_TRUE(waitFor(daemon.database(), 10, [](Storage& s) {
+    return s.session(1) && s.session(1)->state == SessionState::Queued;
+  })) << daemon.log();
+  const SessionInfo info = *Storage(daemon.database()).session(1);
+  EXPECT_EQ(info.endReason, EndReason::CameraLost);
+  EXPECT_TRUE(info.cutShort);
+  EXPECT_NE(daemon.log().find("camera stalled: no frame for"), std::string::npos) << daemon.log();
+  // Frames resume: the daemon reopens the camera and is idle again.
+  EXPECT_NE(daemon.waitNotify("STATUS=idle", 15), "") << daemon.log();
+  EXPECT_EQ(daemon.terminate(), 0);
 }
