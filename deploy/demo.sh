@@ -25,6 +25,8 @@ control = "$work/button.fifo"
 state_dir = "$work/state"
 [jobs]
 schedule = "immediate"       # process as soon as the box is idle (not at night)
+[api]
+listen = "127.0.0.1:0"       # any free port: written to state/api.port
 TOML
 
 echo "demo: starting armcapd (log: $work/armcapd.log)"
@@ -43,6 +45,8 @@ wait_for() {  # wait_for SECONDS COMMAND...: poll until COMMAND succeeds
 leds() { cat "$work/button.fifo.leds" 2>/dev/null; }
 wait_for 60 grep -q "ready=1" "$work/button.fifo.leds" || { echo "demo: armcapd not ready" >&2; exit 1; }
 echo "demo: ready ($(leds))"
+port=$(cat "$work/state/api.port" 2>/dev/null || true)
+[ -z "$port" ] || echo "demo: dashboard at http://127.0.0.1:$port/ while armcapd runs (token: $work/state/api.token)"
 
 echo "demo: press: recording $seconds s of the protocol"
 echo press > "$work/button.fifo"
@@ -65,3 +69,4 @@ echo "results:"
 echo "  database   $work/state/armcap.db   (sqlite3 ... 'select * from sessions')"
 echo "  exported   $out/{angles.csv,angles.mot,markers.trc,report.json,truth.csv}"
 echo "  daemon log $work/armcapd.log"
+echo "  dashboard  $armcapd --config $work/armcapd.toml, then http://127.0.0.1:PORT/ (PORT in state/api.port)"
