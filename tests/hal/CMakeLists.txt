@@ -5,7 +5,7 @@ armcap_test(test_hal_recording
   LABELS unit)
 armcap_test(test_hal_replay
   SOURCES test_replay.cpp
-  LIBS hal_replay opencv_core opencv_imgcodecs nlohmann_json::nlohmann_json
+  LIBS hal_replay hal_recorder opencv_core opencv_imgcodecs nlohmann_json::nlohmann_json
   LABELS golden)
 armcap_test(test_hal_recorder
   SOURCES test_recorder.cpp

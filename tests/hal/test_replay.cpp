@@ -1,4 +1,5 @@
-// CameraReplay: the real TUM frame, every malformed-recording error, pairing, pacing, callbacks.
+// CameraReplay on real and broken recordings: TUM and Kinect frames, every error, pairing, pacing.
+#include <armcap/hal/camera_recorder.h>
 #include <armcap/hal/camera_replay.h>
 
 #include <algorithm>
@@ -599,6 +600,73 @@ TEST(ReplaySeek, RealTimePaceRestartsAtTheSeekTarget) {
   ASSERT_EQ(replay.read(frame, 2000), ReadStatus::Frame);
   EXPECT_DOUBLE_EQ(frame.deviceTime_s, 10.9);
   EXPECT_GE(frame.hostMonotonic_s - start_s, 0.1 - 0.005);
+}
+
+}  // namespace
+}  // namespace armcap::hal
+
+namespace armcap::hal {
+namespace {
+
+// Real Kinect v1 frames (PCL grabber sequence, OpenNI, depth in mm, about 4 Hz): replay them
+// through the recorder into a new recording, replay that, and get the same pixels back.
+TEST(RecorderGolden, RealKinectFramesSurviveReplayRecordReplay) {
+  const std::string data =
+      std::string(ARMCAP_TEST_DATA_DIR) + "/pcl-kinect-frames/grabber_sequence";
+  const char* stamps[] = {"20121214T142255.814212", "20121214T142256.068683",
+                          "20121214T142256.332395"};
+  TempDir dir;
+  const std::string source = dir / "source";
+  std::string rgb, depth;
+  for (const char* stamp : stamps) {
+    // Seconds of the day from the file name: 14:22:55.814212 -> 51775.814212.
+    const std::string t = stamp;
+    const double seconds = std::stoi(t.substr(9, 2)) * 3600 + std::stoi(t.substr(11, 2)) * 60 +
+                           std::stod(t.substr(13));
+    for (const char* kind : {"rgb", "depth"}) {
+      const std::string name = std::string(kind) + "/" + t + ".png";
+      fs::create_directories(fs::path(source) / kind);
+      fs::copy_file(data + "/frame_" + t + "_" + kind + ".png", fs::path(source) / name);
+      (std::string(kind) == "rgb" ? rgb : depth) += formatTimestamp(seconds) + " " + name + "\n";
+    }
+  }
+  test::writeText(fs::path(source) / "rgb.txt", rgb);
+  test::writeText(fs::path(source) / "depth.txt", depth);
+  // The grabber's XML: fx = fy = 525, cx = 320, cy = 240, depth scale 0.001 (mm).
+  test::writeText(fs::path(source) / "camera.json",
+                  R"json({"width": 640, "height": 480, "fx": 525, "fy": 525, "cx": 320, "cy": 240,
+                      "depth_factor": 1000, "device": "PrimeSense (PCL grabber sequence)"})json");
+
+  CameraRecorder recorder(std::make_unique<CameraReplay>(ReplayOptions{source}),
+                          RecorderOptions{dir / "copy", std::nullopt, {}});
+  ASSERT_TRUE(recorder.open()) << recorder.lastError().message();
+  ASSERT_TRUE(recorder.start());
+  std::vector<Frame> original;
+  Frame frame;
+  while (recorder.read(frame, 0) == ReadStatus::Frame) original.push_back(frame);
+  ASSERT_TRUE(recorder.lastError()) << recorder.lastError().message();
+  recorder.close();
+  ASSERT_EQ(original.size(), 3u);
+
+  CameraReplay copy({dir / "copy"});
+  ASSERT_TRUE(copy.open()) << copy.lastError().message();
+  EXPECT_EQ(copy.info().device, "PrimeSense (PCL grabber sequence)");
+  EXPECT_EQ(copy.info().intrinsics.cx, 320);
+  EXPECT_NEAR(copy.info().nominalRateHz, 3.9, 0.2);  // median interval 0.26 s
+  ASSERT_TRUE(copy.start());
+  for (const Frame& expected : original) {
+    ASSERT_EQ(copy.read(frame, 0), ReadStatus::Frame) << copy.lastError().message();
+    EXPECT_EQ(frame.deviceTime_s, expected.deviceTime_s);
+    EXPECT_TRUE(frame.colorBgr == expected.colorBgr);
+    ASSERT_TRUE(frame.hasDepth());
+    EXPECT_TRUE(frame.depth == expected.depth);
+    EXPECT_EQ(frame.depthFactor, 1000);
+    // README: 88% of the pixels are valid in all three frames; 0.67-1.73 m.
+    std::size_t valid = 0;
+    for (uint16_t d : frame.depth) valid += d != 0;
+    EXPECT_NEAR(static_cast<double>(valid) / frame.depth.size(), 0.88, 0.02);
+  }
+  EXPECT_EQ(copy.read(frame, 0), ReadStatus::EndOfStream);
 }
 
 }  // namespace
