@@ -21,3 +21,7 @@ armcap_bench(bench_tracker SOURCES bench_tracker.cpp LIBS vision_synthetic_scene
 
 # daemon: armcapd's capture path at 30 fps from the sim (CPU per frame, drops, SQLite batches, RSS)
 armcap_bench(bench_daemon SOURCES bench_daemon.cpp LIBS daemon_core)
+
+# api: concurrent clients on status and the session list while armcapd records (p99, drops)
+armcap_bench(bench_api SOURCES bench_api.cpp LIBS PkgConfig::HTTPLIB nlohmann_json::nlohmann_json)
+add_dependencies(bench_api armcapd)
