@@ -91,8 +91,14 @@ Problem prepareProblem(const IkInput& in, const IkSettings& settings) {
           "time_s, shoulder_m, elbow_m and hand_m must have the same length (" + std::to_string(n) +
               ", " + std::to_string(in.shoulder_m.size()) + ", " +
               std::to_string(in.elbow_m.size()) + ", " + std::to_string(in.hand_m.size()) + ")");
+  auto noInfinity = [](const Vec3& v) {
+    return !(std::isinf(v.x) || std::isinf(v.y) || std::isinf(v.z));
+  };
   for (std::size_t t = 0; t < n; ++t) {
     require(finite(in.time_s[t]), "time_s[" + std::to_string(t) + "] is not finite");
+    require(noInfinity(in.shoulder_m[t]) && noInfinity(in.elbow_m[t]) && noInfinity(in.hand_m[t]),
+            "a marker position at sample " + std::to_string(t) +
+                " is infinite (missing markers are NaN)");
     require(t == 0 || in.time_s[t] > in.time_s[t - 1],
             "time_s must increase strictly (sample " + std::to_string(t) + ")");
   }

@@ -140,6 +140,9 @@ TEST(IkConstraints, ContractViolationsThrowWithAHint) {
   bad = trial.input;
   bad.time_s[5] = bad.time_s[4];
   EXPECT_THROW(algo::solveIk(bad, {}), std::invalid_argument);
+  bad = trial.input;
+  bad.elbow_m[3].y = INFINITY;
+  EXPECT_THROW(algo::solveIk(bad, {}), std::invalid_argument);
   algo::IkSettings s;
   s.lengths.upperArm_m = -0.3;
   EXPECT_THROW(algo::solveIk(trial.input, s), std::invalid_argument);
