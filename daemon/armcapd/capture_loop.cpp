@@ -101,6 +101,7 @@ void CaptureLoop::lose(const std::string& reason) {
   if (camera_) camera_->close();
   const bool wasStreaming = streaming_.exchange(false);
   if (wasStreaming && callbacks_.cameraDown) callbacks_.cameraDown(reason);
+  justLost_ = true;  // the reopen that fails right after says the same: not reported again
 }
 
 void CaptureLoop::run() {
@@ -151,7 +152,11 @@ void CaptureLoop::run() {
         }
         everReported = true;
         lastFailure.clear();
+        justLost_ = false;
         if (callbacks_.cameraUp) callbacks_.cameraUp(camera_->info());
+      } else if (justLost_) {
+        justLost_ = false;
+        lastFailure = status.message();
       } else if (status.message() != lastFailure || !everReported) {
         // Report a missing camera once per distinct reason, not every retry.
         lastFailure = status.message();

@@ -22,3 +22,8 @@ armcap_test(daemon_armcapd_system_test
   LABELS system
   TIMEOUT 600)
 add_dependencies(daemon_armcapd_system_test armcapd)
+# The capture thread with a scripted fake camera, writing to SQLite on disk.
+armcap_test(daemon_capture_test
+  SOURCES capture_loop_test.cpp
+  LIBS daemon_core
+  LABELS system)

@@ -116,6 +116,7 @@ class CaptureLoop {
   uint64_t lastSessionFrames_ = 0;
   CaptureStats stats_;
 
+  bool justLost_ = false;  // capture thread only
   std::atomic<bool> stopping_{false};
   std::atomic<bool> streaming_{false};
   std::atomic<double> heartbeat_s_{0};
