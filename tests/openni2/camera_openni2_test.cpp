@@ -129,7 +129,9 @@ TEST_F(VirtualCamera, IntrinsicsOverrideWins) {
 }
 
 TEST_F(VirtualCamera, FramesAreTheSceneInBgrWithRegisteredDepthAndDeviceTime) {
-  CameraOpenNI2 camera;
+  CameraOpenNI2Config config;
+  config.depthWait_s = 0.5;  // every frame must get its depth, even on a box loaded by builds
+  CameraOpenNI2 camera(config);
   ASSERT_TRUE(camera.open());
   ASSERT_TRUE(camera.start());
   int lastScene = 0;

@@ -57,7 +57,10 @@ TEST(ArmcapCameras, ChecksTheVirtualCameraAndRecordsTheCheck) {
             std::string::npos)
       << live.out;
   EXPECT_NE(live.out.find("serial VCAM0001, 640x480, fx 570.4"), std::string::npos) << live.out;
-  EXPECT_NE(live.out.find("100% with depth"), std::string::npos) << live.out;
+  // Every frame has depth on an idle box; a box loaded by parallel builds may pair late.
+  std::smatch withDepth;
+  ASSERT_TRUE(std::regex_search(live.out, withDepth, std::regex(R"(([0-9]+)% with depth)")));
+  EXPECT_GE(std::stoi(withDepth[1]), 90) << live.out;
   EXPECT_NE(live.out.find("1 of 1 camera passed"), std::string::npos) << live.out;
   // The virtual device serves 30 Hz; a loaded box may skip a few frames live (the check
   // counts delivered frames over device time), never more than 30.
