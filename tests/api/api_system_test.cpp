@@ -145,6 +145,9 @@ TEST_F(ApiSystem, SessionLifecycleExportsAndDelete) {
   EXPECT_EQ(recording["session"]["id"], id);
   EXPECT_TRUE(ledSeen(*cli_, "recording", true));
   expectError(cli_->Delete("/api/v1/sessions/" + std::to_string(id)), 409, "delete recording");
+  expectError(
+      cli_->Post("/api/v1/sessions/" + std::to_string(id) + "/process", "", "application/json"),
+      409, "process recording");
   expectError(cli_->Get("/api/v1/sessions/" + std::to_string(id) + "/angles.csv"), 404,
               "file before processing");
   const json listed = body(cli_->Get("/api/v1/sessions"));
