@@ -194,6 +194,90 @@ TEST(SimRender, MarkersShowTheirInkWhenFacingAndVanishWhenTurnedAwayOrCovered) {
   EXPECT_NEAR(std::get<1>(tilted), 0.5 * std::get<1>(facing), 0.1 * std::get<1>(facing));
 }
 
+// A ball crossing the image at 1 m/s, 1 m away.
+class MovingBall : public SimScene {
+ public:
+  SimSnapshot snapshotAt(double t) const override {
+    SimSnapshot s;
+    s.planes.push_back({{0, 0, 2.0}, {0, 0, -1}, {0.8, 0.8, 0.8}, 0});
+    SimEllipsoid ball;
+    ball.centre = {-0.5 + 1.0 * t, 0, 1.0};
+    ball.semiAxes_m = {0.1, 0.1, 0.1};
+    ball.colour = {0.01, 0.01, 0.01};  // darker than 40 levels wherever the light falls
+    s.ellipsoids.push_back(ball);
+    return s;
+  }
+  double duration_s() const override { return 1.0; }
+};
+
+TEST(SimRender, MotionBlurSmearsMovingEdgesOverTheExposure) {
+  // At 1 m/s and 1 m the image moves 525 px/s: a 12 ms exposure smears each vertical edge
+  // of the ball over ~6.3 px; without blur an edge is one anti-aliasing pixel at most.
+  auto mixedPixels = [](bool blur) {
+    SimEffects e = SimEffects::ideal();
+    e.motionBlur = blur;
+    e.blurSamples = 8;
+    MovingBall scene;
+    SimRenderer renderer(axisCamera(), e, 1);
+    Frame f;
+    for (int k = 0; k < 3; ++k) renderer.render(scene, k, 0.5 + k / 30.0, f);  // warm the cache
+    int mixed = 0;
+    const uint8_t wall = f.colorBgr[3 * (240 * 640 + 5) + 1];
+    for (int u = 0; u < 640; ++u) {
+      const uint8_t g = f.colorBgr[3 * (240 * 640 + u) + 1];
+      if (g > 60 && g < wall - 8) ++mixed;
+    }
+    return mixed;
+  };
+  const int sharp = mixedPixels(false), blurred = mixedPixels(true);
+  EXPECT_LE(sharp, 2);
+  EXPECT_NEAR(blurred, 2 * 525 * 0.012, 4);
+}
+
+TEST(SimRender, ExposureDriftChangesBrightnessSlowlyWithinItsAmplitude) {
+  SimSnapshot s;
+  s.planes.push_back(wallAt(2.0));
+  StillScene scene(s);
+  SimEffects e = only([](SimEffects& x) { x.exposureDrift = true; });
+  SimRenderer renderer(axisCamera(), e, 3);
+  Frame f;
+  double lo = 1e9, hi = 0, previous = -1, largestStep = 0;
+  for (int k = 0; k < 300; ++k) {
+    renderer.render(scene, k, k / 10.0, f);
+    const double level = std::pow(f.colorBgr[3 * (240 * 640 + 320) + 1] / 255.0, 2.2);
+    lo = std::min(lo, level);
+    hi = std::max(hi, level);
+    if (previous > 0) largestStep = std::max(largestStep, std::abs(level / previous - 1));
+    previous = level;
+  }
+  EXPECT_GT(hi / lo, 1.08);                          // it drifts
+  EXPECT_LT(hi / lo, (1 + 0.1) / (1 - 0.1) + 0.02);  // within +-10%
+  EXPECT_LT(largestStep, 0.03);                      // slowly: < 3% per 0.1 s
+}
+
+TEST(SimRender, BlackInkSometimesReturnsNoDepth) {
+  SimSnapshot s;
+  s.planes.push_back(wallAt(1.2));
+  SimMarker m;
+  m.centre = {0.0011, 0.0007, 1.0};
+  m.cells = checkerCells();
+  s.markers.push_back(m);
+  StillScene scene(s);
+  SimEffects e = only([](SimEffects& x) { x.inkDropout = true; });
+  int episodes = 0;
+  for (int k = 0; k < 40; ++k) {
+    SimRenderer renderer(axisCamera(), e, 2);
+    Frame f;
+    renderer.render(scene, k, 0.5 * k, f);  // one half-second episode each
+    // The black frame cell at the marker's top-left corner, and white paper by its side.
+    const int u = 320 - 11, v = 240 - 11;
+    const bool gone = depthAt(f, u, v) == 0;
+    EXPECT_NE(depthAt(f, 320 - 15, 240), 0);  // white border keeps its depth
+    episodes += gone;
+  }
+  EXPECT_NEAR(episodes / 40.0, 0.2, 0.15);  // inkDropoutProbability
+}
+
 TEST(SimClock, RateBetween25And30HzWithJitterAndDrops) {
   SimFrameClock clock(SimEffects{}, 3);
   std::vector<double> t;
