@@ -9,9 +9,6 @@
 #if ARMCAP_HAVE_FREENECT
 #include <armcap/hal/camera_freenect.h>
 #endif
-#if ARMCAP_HAVE_FREENECT
-#include <armcap/hal/camera_freenect.h>
-#endif
 
 #include <cctype>
 #include <stdexcept>
@@ -97,20 +94,6 @@ hal::Result<std::unique_ptr<hal::Camera>> makeCamera(const CameraSettings& setti
     if (settings.replay.path.empty())
       return hal::Status{ErrorCode::InvalidArgument,
                          "camera 'replay' needs the path of a recording directory"};
-#if ARMCAP_HAVE_OPENNI2
-    // An OpenNI2 recording (.oni) is a replay too, played by the openni2 backend.
-    if (hal::isOniFilePath(settings.replay.path)) {
-      hal::CameraOpenNI2Config config;
-      config.uri = settings.replay.path;
-      return std::unique_ptr<hal::Camera>(std::make_unique<hal::CameraOpenNI2>(std::move(config)));
-    }
-#else
-    if (settings.replay.path.size() > 4 &&
-        settings.replay.path.compare(settings.replay.path.size() - 4, 4, ".oni") == 0)
-      return hal::Status{ErrorCode::Unsupported,
-                         "replaying an .oni file needs the openni2 camera backend, which is not "
-                         "built into this armcap (OpenNI2 was not found at build time)"};
-#endif
     hal::ReplayOptions options;
     options.directory = settings.replay.path;
     options.realTime = settings.realtime;
@@ -127,8 +110,12 @@ hal::Result<std::unique_ptr<hal::Camera>> makeCamera(const CameraSettings& setti
     }
 #endif
 #if ARMCAP_HAVE_FREENECT
-    if (name == "freenect")
-      return std::unique_ptr<hal::Camera>(std::make_unique<hal::CameraFreenect>());
+    if (name == "freenect") {
+      hal::CameraFreenectConfig config;
+      config.deviceIndex = settings.freenect.deviceIndex;
+      config.serial = settings.freenect.serial;
+      return std::unique_ptr<hal::Camera>(std::make_unique<hal::CameraFreenect>(std::move(config)));
+    }
 #endif
     return hal::Status{
         ErrorCode::Unsupported,
