@@ -25,3 +25,6 @@ armcap_bench(bench_daemon SOURCES bench_daemon.cpp LIBS daemon_core)
 # api: concurrent clients on status and the session list while armcapd records (p99, drops)
 armcap_bench(bench_api SOURCES bench_api.cpp LIBS PkgConfig::HTTPLIB nlohmann_json::nlohmann_json)
 add_dependencies(bench_api armcapd)
+
+# vision: `armcap process` throughput on a recording, per stage (decode, tracking, depth, IK)
+armcap_bench(bench_process SOURCES bench_process.cpp LIBS daemon_pipeline)

@@ -14,10 +14,10 @@
 #include <opencv2/imgcodecs.hpp>
 
 #include <algorithm>
-#include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
+#include <ctime>
 #include <fstream>
 #include <sstream>
 #include <string>
@@ -86,9 +86,11 @@ Timing summarize(std::vector<double> ms) {
   return {ms[ms.size() / 2], ms[ms.size() * 9 / 10], sum / ms.size(), ms.back()};
 }
 
-double elapsed_ms(std::chrono::steady_clock::time_point start) {
-  return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start)
-      .count();
+// Thread CPU time: on a shared 2-core machine wall time mostly measures the neighbours.
+double cpuNow_ms() {
+  timespec ts{};
+  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
+  return 1e3 * ts.tv_sec + 1e-6 * ts.tv_nsec;
 }
 
 void runTracker(const char* name, const algo::TrackerParams& params, const Video& v) {
@@ -97,9 +99,9 @@ void runTracker(const char* name, const algo::TrackerParams& params, const Video
   std::array<int, 3> detected{}, tracked{}, lost{};
   long fullFrame = 0, roi = 0;
   for (size_t f = 0; f < v.frames.size(); ++f) {
-    const auto start = std::chrono::steady_clock::now();
+    const double start = cpuNow_ms();
     const algo::TrackerOutput out = tracker.process(viewOf(v.frames[f]));
-    ms.push_back(elapsed_ms(start));
+    ms.push_back(cpuNow_ms() - start);
     fullFrame += out.stats.fullFrameDetections;
     roi += out.stats.roiDetections;
     for (int i = 0; i < 3; ++i) {
@@ -132,9 +134,9 @@ void runFullFrame(const char* name, const algo::DetectorParams& params, const Vi
   std::vector<double> ms;
   std::array<int, 3> found{};
   for (const cv::Mat& frame : v.frames) {
-    const auto start = std::chrono::steady_clock::now();
+    const double start = cpuNow_ms();
     const std::vector<algo::MarkerDetection> d = detector.detect(viewOf(frame));
-    ms.push_back(elapsed_ms(start));
+    ms.push_back(cpuNow_ms() - start);
     for (int i = 0; i < 3; ++i)
       found[i] += std::any_of(d.begin(), d.end(), [i](const auto& x) { return x.id == i; });
   }
@@ -162,7 +164,7 @@ int main(int argc, char** argv) {
   std::printf("%zu frames %dx%d (%s), one thread\n\n", v.frames.size(), v.frames[0].cols,
               v.frames[0].rows,
               recording.empty() ? "synthetic, 15-22 px markers" : recording.c_str());
-  std::printf("%-34s %7s %7s %7s %7s | %-14s %-14s %-14s\n", "per frame [ms]", "median", "p90",
+  std::printf("%-34s %7s %7s %7s %7s | %-14s %-14s %-14s\n", "CPU per frame [ms]", "median", "p90",
               "mean", "max", "shoulder d/t/l", "elbow d/t/l", "hand d/t/l");
   runFullFrame("detectMarkers, OpenCV defaults", algo::opencvDefaultDetectorParams(), v);
   runFullFrame("detectMarkers, tuned", algo::DetectorParams{}, v);
