@@ -82,6 +82,7 @@ class Armcapd {
   double maxDuration_s = 900;
   std::string cameraBackend = "sim";
   std::string extraCamera;
+  std::string extraSession;  ///< more [session] keys
   std::string watchdogUsec;  ///< "" = no watchdog (WATCHDOG_USEC unset)
 
   fs::path dir() const { return dir_; }
@@ -98,7 +99,7 @@ class Armcapd {
            << "\"\n";
     config << "[storage]\nstate_dir = \"" << (dir_ / "state").string() << "\"\n";
     config << "[jobs]\nschedule = \"" << schedule << "\"\n";
-    config << "[session]\nmax_duration_s = " << maxDuration_s << "\n";
+    config << "[session]\nmax_duration_s = " << maxDuration_s << "\n" << extraSession;
     config << "[api]\nlisten = \"127.0.0.1:0\"\n";  // tests run in parallel: any free port
   }
 
@@ -451,6 +452,42 @@ TEST(ArmcapdSystem, KillNineAtRandomMomentsLosesNothingCommitted) {
   }
   EXPECT_EQ(storage.queueLength(), rounds);
   EXPECT_NE(daemon.log().find("recovered after an unclean stop"), std::string::npos);
+
+  // Interrupted sessions stay processable: with the window open they are processed.
+  daemon.schedule = "immediate";
+  daemon.start();
+  ASSERT_NE(daemon.waitNotify("READY=1"), "") << daemon.log();
+  EXPECT_TRUE(waitFor(daemon.database(), 300, [](Storage& s) {
+    const auto info = s.session(1);
+    return info && info->state == SessionState::Done;
+  })) << daemon.log();
+  EXPECT_TRUE(Storage(daemon.database()).session(1)->cutShort);
+  EXPECT_EQ(daemon.terminate(), 0);
+}
+
+TEST(ArmcapdSystem, KeepRecordingWritesTheSessionImages) {
+  Armcapd daemon("keep");
+  daemon.schedule = windowAwayFromNow();
+  daemon.extraSession = "keep_recording = true\n";
+  daemon.start();
+  ASSERT_NE(daemon.waitNotify("READY=1"), "") << daemon.log();
+  daemon.press();
+  ASSERT_TRUE(waitFor(daemon.database(), 10, [](Storage& s) { return s.sampleCount(1) > 20; }));
+  daemon.press();
+  ASSERT_TRUE(waitFor(daemon.database(), 10, [](Storage& s) {
+    return s.session(1) && s.session(1)->state == SessionState::Queued;
+  }));
+  const SessionInfo info = *Storage(daemon.database()).session(1);
+  const fs::path recording = daemon.dir() / "state" / "recordings" / "session-1";
+  EXPECT_EQ(info.recordingPath, recording.string());
+  EXPECT_TRUE(fs::exists(recording / "camera.json"));
+  // One rgb.txt line per stored sample (a recording of recording.md, replayable).
+  std::ifstream index(recording / "rgb.txt");
+  int frames = 0;
+  for (std::string line; std::getline(index, line);)
+    if (!line.empty() && line[0] != '#') ++frames;
+  EXPECT_EQ(frames, info.sampleCount);
+  EXPECT_EQ(daemon.terminate(), 0);
 }
 
 TEST(ArmcapdSystem, WatchdogIsFedWhileTheThreadsRun) {
