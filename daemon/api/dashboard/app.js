@@ -14,7 +14,11 @@ let autoDownload = fragment.get("download");
 
 const $ = (id) => document.getElementById(id);
 
-function say(text) { $("message").textContent = text || ""; }
+// One line under the header: errors in red, confirmations in green.
+function say(text, ok) {
+  $("message").textContent = text || "";
+  $("message").classList.toggle("ok", !!ok);
+}
 
 function el(tag, attrs, text) {
   const node = tag.startsWith("svg:") ? document.createElementNS(SVG_NS, tag.slice(4))
@@ -94,10 +98,13 @@ function extent(arrays) {
   return lo <= hi ? [lo, hi] : [0, 1];
 }
 
-// A polyline through finite points; a null (not estimated) sample breaks the line.
+// A polyline through finite points; a null (not estimated) sample breaks the line. Long
+// sessions (15 min = 27000 samples) are thinned to about 3000 points: the screen has fewer
+// pixels, and the exact ranges are in the joints table.
 function pathData(xs, ys, sx, sy) {
   let d = "", pen = false;
-  for (let i = 0; i < xs.length; ++i) {
+  const step = Math.max(1, Math.ceil(xs.length / 3000));
+  for (let i = 0; i < xs.length; i += step) {
     if (xs[i] === null || ys[i] === null) { pen = false; continue; }
     d += (pen ? "L" : "M") + sx(xs[i]).toFixed(1) + "," + sy(ys[i]).toFixed(1);
     pen = true;
@@ -174,7 +181,7 @@ async function download(id, name, link) {
     link.dataset.bytes = blob.size;
     link.dataset.firstLine = text.split("\n")[0];
     link.classList.add("downloaded");
-    say(`downloaded ${name} (${blob.size} bytes)`);
+    say(`downloaded ${name} (${blob.size} bytes)`, true);
     return true;
   } catch (e) { say(e.message); return false; }
 }
@@ -252,7 +259,7 @@ async function command(path, method, confirmText) {
   if (confirmText && !confirm(confirmText)) return;
   try {
     const res = await api(path, { method: method || "POST" });
-    say(res.status === 204 ? "done" : JSON.stringify(await res.json()));
+    say(res.status === 204 ? "deleted" : JSON.stringify(await res.json()), true);
   } catch (e) { say(e.message); }
   refreshStatus();
   refreshSessions();
