@@ -119,6 +119,12 @@ json handPath(Storage& storage, int64_t sessionId) {
   }
 }
 
+// Every answer is dumped with invalid UTF-8 replaced by U+FFFD: a camera name, a stored
+// error or a request echo that is not UTF-8 must not throw (and end armcapd) mid-request.
+std::string dumpJson(const json& value) {
+  return value.dump(-1, ' ', false, json::error_handler_t::replace);
+}
+
 void appendMetric(std::string& out, const char* name, const char* type, const char* help) {
   out += "# HELP ";
   out += name;
@@ -141,7 +147,9 @@ void appendSample(std::string& out, const std::string& name, double value) {
 }  // namespace
 
 std::string errorJson(const std::string& error, const std::string& detail) {
-  return json{{"error", error}, {"detail", detail}}.dump();
+  // detail echoes the request (path, query values): invalid UTF-8 there made dump() throw
+  // in the HTTP worker's error handler and terminate armcapd (found by fuzz_api).
+  return dumpJson(json{{"error", error}, {"detail", detail}});
 }
 
 std::string statusJson(const StatusSnapshot& s) {
@@ -163,7 +171,7 @@ std::string statusJson(const StatusSnapshot& s) {
       {"session", nullptr},
   };
   if (s.sessionId != 0) out["session"] = {{"id", s.sessionId}, {"elapsed_s", s.sessionElapsed_s}};
-  return out.dump();
+  return dumpJson(out);
 }
 
 std::string sessionsJson(Storage& storage, double sinceUnix_s, int limit) {
@@ -174,7 +182,7 @@ std::string sessionsJson(Storage& storage, double sinceUnix_s, int limit) {
     entry["quality"] = report ? qualitySummary(*report) : json(nullptr);
     list.push_back(entry);
   }
-  return json{{"sessions", list}}.dump();
+  return dumpJson(json{{"sessions", list}});
 }
 
 std::optional<std::string> sessionDetailJson(Storage& storage, int64_t sessionId) {
@@ -208,7 +216,7 @@ std::optional<std::string> sessionDetailJson(Storage& storage, int64_t sessionId
   for (const char* name : {"angles.csv", "angles.mot", "markers.trc", "report.json"})
     if (storage.resultFile(sessionId, name)) files.push_back(name);
   out["files"] = files;
-  return out.dump();
+  return dumpJson(out);
 }
 
 bool parseSessionId(const std::string& text, int64_t& id) {

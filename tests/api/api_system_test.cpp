@@ -277,6 +277,10 @@ TEST_F(ApiSystem, BadRequestsAreFourHundredsWithJsonBodies) {
   expectError(cli_->Get("/api/v1/sessions/99999999999999999999999"), 404, "huge id");
   expectError(cli_->Get("/api/v1/sessions/1/secrets.txt"), 404, "unknown file");
   expectError(cli_->Get("/api/v2/status"), 404, "unknown route");
+  // Invalid UTF-8 echoed into "detail" once made json::dump throw and end armcapd (fuzz_api).
+  expectError(cli_->Get("/api/v1/%ff%fe"), 404, "invalid UTF-8 path");
+  expectError(cli_->Get("/api/v1/sessions?since=%ff%c3"), 400, "invalid UTF-8 parameter");
+  expectError(cli_->Get("/api/v1/sessions?%ff=1"), 400, "invalid UTF-8 parameter name");
 
   const auto put = cli_->Put("/api/v1/status", "", "application/json");
   expectError(put, 405, "PUT status");
