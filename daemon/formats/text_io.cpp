@@ -121,9 +121,18 @@ std::size_t parseCount(std::string_view field, const LineReader& reader, const s
 
 void appendFixed(std::string& out, double value, int decimals) {
   if (std::isnan(value)) return;
-  char buffer[64];
-  const int n = std::snprintf(buffer, sizeof buffer, "%.*f", decimals, value);
+  char small[64];
+  const int n = std::snprintf(small, sizeof small, "%.*f", decimals, value);
   if (n <= 0) return;
+  // %f writes every integer digit: from |value| ~ 1e58 the text outgrows the buffer, and n
+  // (the length it needed) must not be read from it (fuzz_angles_csv: stack overflow).
+  std::string large;
+  const char* buffer = small;
+  if (n >= static_cast<int>(sizeof small)) {
+    large.resize(static_cast<std::size_t>(n) + 1);
+    std::snprintf(large.data(), large.size(), "%.*f", decimals, value);
+    buffer = large.data();
+  }
   // "-0.0000" reads as a sign where there is none: write such values as "0.0000".
   const bool negativeZero =
       buffer[0] == '-' && std::strspn(buffer + 1, "0.") == static_cast<std::size_t>(n - 1);

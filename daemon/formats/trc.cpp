@@ -156,6 +156,14 @@ void writeTrc(std::ostream& out, const MarkerTable& table, const std::string& fi
       throw std::invalid_argument("writeTrc: a marker series does not match time_s in size");
     }
   }
+  // The names row is tab-separated: a name with a tab or line break (a comma-separated TRC
+  // may hold one) would shift every column after it (fuzz_trc), an empty one would vanish.
+  for (const std::string& name : table.names) {
+    if (name.empty() || name.find_first_of("\t\r\n") != std::string::npos) {
+      throw std::invalid_argument("writeTrc: marker name '" + name +
+                                  "' is empty or holds a tab or line break");
+    }
+  }
   const std::size_t frames = table.time_s.size();
   std::string rate;
   detail::appendFixed(rate, table.dataRate_Hz, 2);

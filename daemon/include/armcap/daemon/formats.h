@@ -62,8 +62,8 @@ MarkerTable readTrc(const std::string& path);
 MarkerTable readTrc(std::istream& in, const std::string& sourceName);
 
 /// Writes a TRC file (tab-separated, mm, 4 decimals; missing samples as empty fields).
-/// Throws std::invalid_argument on inconsistent sizes, FormatError when the file cannot be
-/// written.
+/// Throws std::invalid_argument on inconsistent sizes or a marker name that is empty or holds
+/// a tab or line break, FormatError when the file cannot be written.
 void writeTrc(const std::string& path, const MarkerTable& table);
 void writeTrc(std::ostream& out, const MarkerTable& table, const std::string& fileName);
 
