@@ -112,14 +112,17 @@ std::optional<std::array<double, 9>> rotation(const json& value, const std::stri
   return r;
 }
 
-Status writeJson(const std::string& path, const json& document) {
+Status writeText(const std::string& path, const std::string& text) {
   std::ofstream out(path, std::ios::binary | std::ios::trunc);
   if (!out) return {ErrorCode::IoError, path + ": cannot be created"};
-  out << document.dump(2) << '\n';
+  out << text;
   out.flush();
   if (!out) return {ErrorCode::IoError, path + ": write failed"};
   return Status::ok();
 }
+
+// A number as JSON writes it: the shortest text that reads back to the same double.
+std::string jsonNumber(double value) { return json(value).dump(); }
 
 }  // namespace
 
@@ -196,28 +199,45 @@ Result<SubjectInfo> readSubjectJson(const std::string& path) {
   return subject;
 }
 
+// Laid out like recording.md's example (a person reads and edits these files), keys in the
+// spec's order; json only formats the numbers and strings.
 Status writeCameraJson(const std::string& path, const CameraInfo& camera) {
-  json document = {{"width", camera.intrinsics.width},  {"height", camera.intrinsics.height},
-                   {"fx", camera.intrinsics.fx},        {"fy", camera.intrinsics.fy},
-                   {"cx", camera.intrinsics.cx},        {"cy", camera.intrinsics.cy},
-                   {"depth_factor", camera.depthFactor}};
+  const Intrinsics& k = camera.intrinsics;
+  for (double v : {k.fx, k.fy, k.cx, k.cy, camera.depthFactor}) {
+    if (!std::isfinite(v)) return invalid(path, "camera intrinsics or depth factor not finite");
+  }
+  if (camera.bodyFromCamera) {
+    for (double v : *camera.bodyFromCamera)
+      if (!std::isfinite(v)) return invalid(path, "body_from_camera is not finite");
+  }
+  std::string text = "{\n  \"width\": " + std::to_string(k.width) +
+                     ", \"height\": " + std::to_string(k.height) +
+                     ",\n  \"fx\": " + jsonNumber(k.fx) + ", \"fy\": " + jsonNumber(k.fy) +
+                     ", \"cx\": " + jsonNumber(k.cx) + ", \"cy\": " + jsonNumber(k.cy) +
+                     ",\n  \"depth_factor\": " + jsonNumber(camera.depthFactor);
   if (camera.bodyFromCamera) {
     const std::array<double, 9>& r = *camera.bodyFromCamera;
-    document["body_from_camera"] = {{r[0], r[1], r[2]}, {r[3], r[4], r[5]}, {r[6], r[7], r[8]}};
+    text += ",\n  \"body_from_camera\": [";
+    for (int row = 0; row < 3; ++row) {
+      text += row ? ", [" : "[";
+      for (int col = 0; col < 3; ++col) text += (col ? ", " : "") + jsonNumber(r[3 * row + col]);
+      text += "]";
+    }
+    text += "]";
   }
-  if (!camera.device.empty()) document["device"] = camera.device;
-  return writeJson(path, document);
+  if (!camera.device.empty()) text += ",\n  \"device\": " + json(camera.device).dump();
+  return writeText(path, text + "\n}\n");
 }
 
 Status writeSubjectJson(const std::string& path, const SubjectInfo& subject) {
-  json document = json::object();
+  nlohmann::ordered_json document = nlohmann::ordered_json::object();  // recording.md's order
   if (subject.side) document["side"] = *subject.side;
   if (subject.upperArmLength_m) document["upper_arm_length_m"] = *subject.upperArmLength_m;
   if (subject.forearmLength_m) document["forearm_length_m"] = *subject.forearmLength_m;
   if (subject.height_m) document["height_m"] = *subject.height_m;
   if (subject.mass_kg) document["mass_kg"] = *subject.mass_kg;
   if (subject.sex) document["sex"] = *subject.sex;
-  return writeJson(path, document);
+  return writeText(path, document.dump(2) + "\n");
 }
 
 }  // namespace armcap::hal

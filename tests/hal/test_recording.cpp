@@ -116,6 +116,26 @@ TEST(CameraJson, RoundTripsThroughTheWriter) {
   EXPECT_EQ(*back->bodyFromCamera, *camera.bodyFromCamera);
 }
 
+TEST(CameraJson, WrittenLikeTheSpecExample) {
+  TempDir dir;
+  CameraInfo camera;
+  camera.intrinsics = {640, 480, 525.0, 525.0, 319.5, 239.5};
+  camera.depthFactor = 5000;
+  camera.device = "Kinect for Xbox 360 (PS1080)";
+  camera.bodyFromCamera = std::array<double, 9>{1, 0, 0, 0, -1, 0, 0, 0, -1};
+  ASSERT_TRUE(writeCameraJson(dir / "camera.json", camera));
+  EXPECT_EQ(test::readText(dir / "camera.json"),
+            "{\n"
+            "  \"width\": 640, \"height\": 480,\n"
+            "  \"fx\": 525.0, \"fy\": 525.0, \"cx\": 319.5, \"cy\": 239.5,\n"
+            "  \"depth_factor\": 5000.0,\n"
+            "  \"body_from_camera\": [[1.0, 0.0, 0.0], [0.0, -1.0, 0.0], [0.0, 0.0, -1.0]],\n"
+            "  \"device\": \"Kinect for Xbox 360 (PS1080)\"\n"
+            "}\n");
+  camera.intrinsics.fx = std::nan("");
+  EXPECT_EQ(writeCameraJson(dir / "bad.json", camera).code(), ErrorCode::InvalidArgument);
+}
+
 TEST(CameraJson, EveryProblemNamesTheFileAndTheKey) {
   const std::pair<std::string, std::string> cases[] = {
       {R"({"width": 640, "height": 480, "fx": 525, "fy": 525, "cx": 319.5, "cy": 239.5})",
