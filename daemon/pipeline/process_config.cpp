@@ -6,6 +6,7 @@
 #include <algorithm>
 #include <cmath>
 #include <functional>
+#include <limits>
 #include <map>
 #include <optional>
 #include <sstream>
@@ -18,11 +19,21 @@ namespace {
 using Setter = std::function<void(const toml::node&, const std::string& where)>;
 
 double number(const toml::node& n, const std::string& where) {
-  if (auto v = n.value<double>()) return *v;  // integers convert too
+  // Integers convert too. TOML's inf and nan are no setting's value: positive() let inf
+  // through to the signal chain and the tracker unchecked.
+  if (auto v = n.value<double>()) {
+    if (!std::isfinite(*v)) throw ProcessError(where + ": expected a finite number");
+    return *v;
+  }
   throw ProcessError(where + ": expected a number");
 }
 int integer(const toml::node& n, const std::string& where) {
-  if (auto v = n.value<int64_t>()) return static_cast<int>(*v);
+  if (auto v = n.value<int64_t>()) {
+    // Checked before narrowing: filter_order = 4294967298 must not become 2.
+    if (*v < std::numeric_limits<int>::min() || *v > std::numeric_limits<int>::max())
+      throw ProcessError(where + ": out of range");
+    return static_cast<int>(*v);
+  }
   throw ProcessError(where + ": expected an integer");
 }
 std::string text(const toml::node& n, const std::string& where) {
@@ -32,6 +43,11 @@ std::string text(const toml::node& n, const std::string& where) {
 double positive(const toml::node& n, const std::string& where) {
   const double v = number(n, where);
   if (!(v > 0)) throw ProcessError(where + ": must be positive");
+  return v;
+}
+double nonNegative(const toml::node& n, const std::string& where) {
+  const double v = number(n, where);
+  if (v < 0) throw ProcessError(where + ": must be 0 (estimate) or positive");
   return v;
 }
 int atLeast(const toml::node& n, const std::string& where, int lo) {
@@ -101,9 +117,9 @@ void loadProcessConfig(const std::string& path, ProcessSettings& s) {
           subject.side = v == "left" ? algo::Side::Left : algo::Side::Right;
         }},
        {"upper_arm_length_m",
-        [&](const toml::node& n, const std::string& w) { subject.upperArm_m = number(n, w); }},
+        [&](const toml::node& n, const std::string& w) { subject.upperArm_m = nonNegative(n, w); }},
        {"forearm_length_m",
-        [&](const toml::node& n, const std::string& w) { subject.forearm_m = number(n, w); }},
+        [&](const toml::node& n, const std::string& w) { subject.forearm_m = nonNegative(n, w); }},
        {"height_m",
         [&](const toml::node& n, const std::string& w) { subject.height_m = positive(n, w); }},
        {"mass_kg",
