@@ -2,6 +2,12 @@
 cmake_minimum_required(VERSION 3.25)
 project(armcap VERSION 0.1.0 DESCRIPTION "Affordable arm motion capture with one RGB-D camera" LANGUAGES CXX)
 
+# An appliance for Debian: install under /usr unless told otherwise, so that the systemd unit,
+# the package and a `cmake --install` agree on where armcapd lives.
+if(CMAKE_INSTALL_PREFIX_INITIALIZED_TO_DEFAULT)
+  set(CMAKE_INSTALL_PREFIX /usr CACHE PATH "Install prefix" FORCE)
+endif()
+
 set(CMAKE_CXX_STANDARD 17)
 set(CMAKE_CXX_STANDARD_REQUIRED ON)
 set(CMAKE_CXX_EXTENSIONS OFF)
@@ -21,13 +27,32 @@ option(ARMCAP_WITH_FREENECT "Build the libfreenect (Kinect v1) camera backend" O
 option(ARMCAP_WITH_GPIOD "Build the libgpiod GPIO backend" ON)
 option(ARMCAP_BUILD_TESTS "Build the tests and benchmarks" ON)
 option(ARMCAP_SANITIZE "Build with ASan and UBSan" OFF)
+option(ARMCAP_TSAN "Build with ThreadSanitizer (not with ARMCAP_SANITIZE)" OFF)
+option(ARMCAP_FUZZ "Also build the libFuzzer targets (needs clang++-14)" OFF)
 
 # Warnings for our own code only; vendor headers come in as SYSTEM includes.
 add_library(armcap_warnings INTERFACE)
 target_compile_options(armcap_warnings INTERFACE -Wall -Wextra -Wpedantic -Wshadow -Wno-ignored-attributes)
-if(ARMCAP_SANITIZE)
-  add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer)
+# Sanitizers (tests/sanitize.sh): undefined behaviour stops the test like a memory error does.
+if(ARMCAP_SANITIZE OR ARMCAP_FUZZ)
+  add_compile_options(-fsanitize=address,undefined -fno-sanitize-recover=undefined
+                      -fno-omit-frame-pointer)
   add_link_options(-fsanitize=address,undefined)
+endif()
+if(ARMCAP_TSAN)
+  if(ARMCAP_SANITIZE OR ARMCAP_FUZZ)
+    message(FATAL_ERROR "ARMCAP_TSAN cannot be combined with ARMCAP_SANITIZE or ARMCAP_FUZZ")
+  endif()
+  add_compile_options(-fsanitize=thread -fno-omit-frame-pointer)
+  add_link_options(-fsanitize=thread)
+endif()
+# Fuzzing (tests/fuzz): coverage feedback everywhere; libFuzzer's main() only in fuzz_*.
+if(ARMCAP_FUZZ)
+  if(NOT CMAKE_CXX_COMPILER_ID STREQUAL "Clang")
+    message(FATAL_ERROR "ARMCAP_FUZZ needs clang (-DCMAKE_CXX_COMPILER=clang++-14)")
+  endif()
+  add_compile_options(-fsanitize=fuzzer-no-link)
+  add_link_options(-fsanitize=fuzzer-no-link)
 endif()
 
 # Dependencies: all Debian 12 packages (deploy/bootstrap.sh installs them).

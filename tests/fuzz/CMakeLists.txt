@@ -1,0 +1,64 @@
+# tests/fuzz: one libFuzzer target per parser of outside input, seed corpora, regressions.
+#
+# Each target (fuzz_<name>.cpp, an LLVMFuzzerTestOneInput) is built two ways:
+#   always            fuzz_replay_<name>: replay_main.cpp runs corpus/<name>/ once, as the
+#                     unit test fuzz_corpus_<name> (seeds and every input that once crashed)
+#   ARMCAP_FUZZ=ON    fuzz_<name>: clang++-14, -fsanitize=fuzzer,address,undefined, built by
+#                     the `fuzz` target; tests/fuzz/run_fuzzers.sh runs each for a bounded time
+add_custom_target(fuzz)
+
+# armcap_fuzz_target(NAME SOURCES ... LIBS ...)
+function(armcap_fuzz_target name)
+  cmake_parse_arguments(ARG "" "" "SOURCES;LIBS" ${ARGN})
+  set(corpus ${CMAKE_CURRENT_SOURCE_DIR}/corpus/${name})
+  add_executable(fuzz_replay_${name} replay_main.cpp ${ARG_SOURCES})
+  target_link_libraries(fuzz_replay_${name} PRIVATE ${ARG_LIBS} armcap_warnings)
+  add_test(NAME fuzz_corpus_${name} COMMAND fuzz_replay_${name} ${corpus})
+  set_tests_properties(fuzz_corpus_${name} PROPERTIES LABELS unit TIMEOUT 120)
+  if(ARMCAP_FUZZ)
+    add_executable(fuzz_${name} ${ARG_SOURCES})
+    target_link_libraries(fuzz_${name} PRIVATE ${ARG_LIBS} armcap_warnings)
+    target_link_options(fuzz_${name} PRIVATE -fsanitize=fuzzer)
+    add_dependencies(fuzz fuzz_${name})
+  endif()
+endfunction()
+
+armcap_fuzz_target(trc SOURCES fuzz_trc.cpp LIBS daemon_formats)
+armcap_fuzz_target(vicon_csv SOURCES fuzz_vicon_csv.cpp LIBS daemon_formats)
+armcap_fuzz_target(angles_csv SOURCES fuzz_angles_csv.cpp LIBS daemon_formats)
+armcap_fuzz_target(mot SOURCES fuzz_mot.cpp LIBS daemon_formats)
+armcap_fuzz_target(config SOURCES fuzz_config.cpp LIBS daemon_system)
+armcap_fuzz_target(recording SOURCES fuzz_recording.cpp LIBS hal_replay)
+# loadProcessConfig is compiled in from its one source file rather than linking all of
+# daemon_pipeline (vision, IK, the simulator, OpenNI2): the fuzz build stays small on 2 cores.
+# It needs the layers' headers (settings structs), toml++ and algo_vision (depth sampling names).
+armcap_fuzz_target(process_config
+  SOURCES fuzz_process_config.cpp ${PROJECT_SOURCE_DIR}/daemon/pipeline/process_config.cpp
+  LIBS algo_vision tomlplusplus::tomlplusplus)
+set(process_config_includes ${PROJECT_SOURCE_DIR}/algo/include ${PROJECT_SOURCE_DIR}/hal/include
+                            ${PROJECT_SOURCE_DIR}/daemon/include)
+target_include_directories(fuzz_replay_process_config PRIVATE ${process_config_includes})
+if(ARMCAP_FUZZ)
+  target_include_directories(fuzz_process_config PRIVATE ${process_config_includes})
+endif()
+# The REST API over a loopback socket (daemon/api has no in-process request entry point).
+if(TARGET daemon_api)
+  armcap_fuzz_target(api SOURCES fuzz_api.cpp LIBS daemon_api daemon_storage)
+endif()
+
+# Parser bugs the fuzz targets (or writing them) found, each test named after what it caught.
+armcap_test(fuzz_regressions_formats_test
+  SOURCES regressions/formats_regression_test.cpp
+  LIBS daemon_formats
+  LABELS unit)
+armcap_test(fuzz_regressions_process_config_test
+  SOURCES regressions/process_config_regression_test.cpp
+  LIBS daemon_pipeline
+  LABELS unit)
+if(TARGET daemon_api)
+  armcap_test(fuzz_regressions_api_test
+    SOURCES regressions/api_regression_test.cpp
+    LIBS daemon_api nlohmann_json::nlohmann_json
+    LABELS unit)
+  target_include_directories(fuzz_regressions_api_test PRIVATE ${PROJECT_SOURCE_DIR}/daemon/api)
+endif()
