@@ -1,0 +1,181 @@
+// Storage's SQLite-free half: state names, time formatting and the schema migrations' text.
+#include "schema.h"
+
+#include <time.h>
+
+#include <cmath>
+#include <ctime>
+
+namespace armcap::daemon {
+
+const char* sessionStateName(SessionState state) {
+  switch (state) {
+    case SessionState::Recording:
+      return "recording";
+    case SessionState::Queued:
+      return "queued";
+    case SessionState::Processing:
+      return "processing";
+    case SessionState::Done:
+      return "done";
+    case SessionState::Failed:
+      return "failed";
+    case SessionState::Interrupted:
+      return "interrupted";
+  }
+  return "?";
+}
+
+const char* endReasonName(EndReason reason) {
+  switch (reason) {
+    case EndReason::None:
+      return "";
+    case EndReason::Button:
+      return "button";
+    case EndReason::Api:
+      return "api";
+    case EndReason::MaxDuration:
+      return "max_duration";
+    case EndReason::CameraLost:
+      return "camera_lost";
+    case EndReason::Shutdown:
+      return "shutdown";
+    case EndReason::Interrupted:
+      return "interrupted";
+  }
+  return "";
+}
+
+const char* jobStateName(JobState state) {
+  switch (state) {
+    case JobState::Queued:
+      return "queued";
+    case JobState::Running:
+      return "running";
+    case JobState::Done:
+      return "done";
+    case JobState::Failed:
+      return "failed";
+  }
+  return "?";
+}
+
+std::string isoUtc(double unix_s) {
+  const time_t seconds = static_cast<time_t>(std::floor(unix_s));
+  tm parts{};
+  gmtime_r(&seconds, &parts);
+  char text[32];
+  std::strftime(text, sizeof text, "%Y-%m-%dT%H:%M:%SZ", &parts);
+  return text;
+}
+
+SessionState parseSessionState(const std::string& s) {
+  for (SessionState v : {SessionState::Recording, SessionState::Queued, SessionState::Processing,
+                         SessionState::Done, SessionState::Failed, SessionState::Interrupted})
+    if (s == sessionStateName(v)) return v;
+  return SessionState::Failed;
+}
+
+EndReason parseEndReason(const std::string& s) {
+  for (EndReason v : {EndReason::Button, EndReason::Api, EndReason::MaxDuration,
+                      EndReason::CameraLost, EndReason::Shutdown, EndReason::Interrupted})
+    if (s == endReasonName(v)) return v;
+  return EndReason::None;
+}
+
+JobState parseJobState(const std::string& s) {
+  for (JobState v : {JobState::Queued, JobState::Running, JobState::Done, JobState::Failed})
+    if (s == jobStateName(v)) return v;
+  return JobState::Failed;
+}
+
+double nowUnix() {
+  timespec ts{};
+  clock_gettime(CLOCK_REALTIME, &ts);
+  return static_cast<double>(ts.tv_sec) + 1e-9 * static_cast<double>(ts.tv_nsec);
+}
+
+const char* const kJointNames[4] = {"shoulder_flexion", "shoulder_abduction", "shoulder_rotation",
+                                    "elbow_flexion"};
+
+// Migration i takes the schema from version i to i + 1. Append only: never edit a shipped one.
+const char* const kMigrations[] = {
+    // 0 -> 1: the first schema.
+    R"sql(
+CREATE TABLE subjects(
+  id INTEGER PRIMARY KEY,
+  name TEXT NOT NULL DEFAULT '',
+  side TEXT NOT NULL,
+  upper_arm_length_m REAL NOT NULL DEFAULT 0,
+  forearm_length_m REAL NOT NULL DEFAULT 0,
+  height_m REAL NOT NULL,
+  mass_kg REAL NOT NULL,
+  sex TEXT NOT NULL,
+  created_at TEXT NOT NULL);
+CREATE TABLE settings(key TEXT PRIMARY KEY, value TEXT NOT NULL);
+CREATE TABLE sessions(
+  id INTEGER PRIMARY KEY,
+  subject_id INTEGER REFERENCES subjects(id) ON DELETE SET NULL,
+  state TEXT NOT NULL,
+  started_at TEXT NOT NULL,
+  started_unix REAL NOT NULL,
+  duration_s REAL NOT NULL DEFAULT 0,
+  end_reason TEXT NOT NULL DEFAULT '',
+  cut_short INTEGER NOT NULL DEFAULT 0,
+  camera TEXT NOT NULL DEFAULT '',
+  recording_path TEXT NOT NULL DEFAULT '',
+  error TEXT NOT NULL DEFAULT '');
+CREATE TABLE samples(
+  session_id INTEGER NOT NULL REFERENCES sessions(id) ON DELETE CASCADE,
+  frame INTEGER NOT NULL,
+  device_time_s REAL NOT NULL,
+  host_time_s REAL NOT NULL,
+  m0_u REAL, m0_v REAL, m0_x REAL, m0_y REAL, m0_z REAL, m0_state INTEGER NOT NULL,
+  m1_u REAL, m1_v REAL, m1_x REAL, m1_y REAL, m1_z REAL, m1_state INTEGER NOT NULL,
+  m2_u REAL, m2_v REAL, m2_x REAL, m2_y REAL, m2_z REAL, m2_state INTEGER NOT NULL,
+  truth0_deg REAL, truth1_deg REAL, truth2_deg REAL, truth3_deg REAL,
+  PRIMARY KEY(session_id, frame)) WITHOUT ROWID;
+CREATE TABLE angles(
+  session_id INTEGER NOT NULL REFERENCES sessions(id) ON DELETE CASCADE,
+  sample INTEGER NOT NULL,
+  time_s REAL NOT NULL,
+  shoulder_flexion_deg REAL, shoulder_abduction_deg REAL, shoulder_rotation_deg REAL,
+  elbow_flexion_deg REAL,
+  PRIMARY KEY(session_id, sample)) WITHOUT ROWID;
+CREATE TABLE joint_summary(
+  session_id INTEGER NOT NULL REFERENCES sessions(id) ON DELETE CASCADE,
+  joint TEXT NOT NULL,
+  min_deg REAL NOT NULL, max_deg REAL NOT NULL, range_deg REAL NOT NULL,
+  PRIMARY KEY(session_id, joint));
+CREATE TABLE reports(
+  session_id INTEGER PRIMARY KEY REFERENCES sessions(id) ON DELETE CASCADE,
+  report_json TEXT NOT NULL,
+  processed_at TEXT NOT NULL);
+CREATE TABLE result_files(
+  session_id INTEGER NOT NULL REFERENCES sessions(id) ON DELETE CASCADE,
+  name TEXT NOT NULL,
+  content BLOB NOT NULL,
+  PRIMARY KEY(session_id, name));
+CREATE TABLE jobs(
+  id INTEGER PRIMARY KEY,
+  session_id INTEGER NOT NULL REFERENCES sessions(id) ON DELETE CASCADE,
+  state TEXT NOT NULL,
+  tries INTEGER NOT NULL DEFAULT 0,
+  error TEXT NOT NULL DEFAULT '',
+  queued_at TEXT NOT NULL,
+  updated_at TEXT NOT NULL);
+CREATE INDEX jobs_by_state ON jobs(state, id);
+)sql",
+    // 1 -> 2: GET /api/v1/sessions?since= filters and sorts on the start time.
+    R"sql(
+CREATE INDEX sessions_by_start ON sessions(started_unix);
+)sql",
+    // 2 -> 3: the camera's installation rotation per session, so that a nightly job can
+    // put the stored camera-frame markers into the body frame (kinematics.md).
+    R"sql(
+ALTER TABLE sessions ADD COLUMN body_from_camera TEXT NOT NULL DEFAULT '';
+)sql",
+};
+const int kSchemaVersion = sizeof kMigrations / sizeof kMigrations[0];
+
+}  // namespace armcap::daemon
