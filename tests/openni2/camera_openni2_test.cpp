@@ -336,6 +336,10 @@ TEST_F(VirtualCamera, RecordsAnOniFileThatReplaysFrameByFrame) {
   const std::string path =
       std::string(::testing::TempDir()) + "armcap-vcam-" + std::to_string(::getpid()) + ".oni";
   std::remove(path.c_str());
+  struct RemoveAtExit {
+    std::string path;
+    ~RemoveAtExit() { std::remove(path.c_str()); }
+  } cleanup{path};  // also when an ASSERT returns early
   {
     CameraOpenNI2 camera;
     ASSERT_TRUE(camera.open());
@@ -388,7 +392,6 @@ TEST_F(VirtualCamera, RecordsAnOniFileThatReplaysFrameByFrame) {
   ASSERT_TRUE(player.open());  // rewind by reopening (OpenNI2's seek crashes)
   playAll(second);
   EXPECT_EQ(first, second);
-  std::remove(path.c_str());
 }
 
 TEST_F(VirtualCamera, OniFileErrorsAreClear) {

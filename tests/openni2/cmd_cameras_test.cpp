@@ -51,6 +51,10 @@ double reportedRate(const std::string& out) {
 TEST(ArmcapCameras, ChecksTheVirtualCameraAndRecordsTheCheck) {
   const std::string oni =
       std::string(::testing::TempDir()) + "armcap-cameras-" + std::to_string(::getpid()) + ".oni";
+  struct RemoveAtExit {
+    std::string path;
+    ~RemoveAtExit() { std::remove(path.c_str()); }
+  } cleanup{oni};  // also when an ASSERT returns early
   CommandRun live = armcap("--seconds 1 --min-rate 5 --record-oni " + oni, "");
   ASSERT_EQ(live.exitCode, 0) << live.out << live.err;
   EXPECT_NE(live.out.find("[1] armcap Virtual Carmine  uri armcap-virtual://0  usb 1d27:0601"),
@@ -73,7 +77,6 @@ TEST(ArmcapCameras, ChecksTheVirtualCameraAndRecordsTheCheck) {
   EXPECT_NE(replay.out.find("to the end of the file  OK"), std::string::npos) << replay.out;
   // Played back frame by frame, every recorded frame comes: exactly 30 Hz of device time.
   EXPECT_NEAR(reportedRate(replay.out), 30.0, 0.05) << replay.out;
-  std::remove(oni.c_str());
 }
 
 TEST(ArmcapCameras, NoCameraIsOneErrorLineAndExitOne) {
