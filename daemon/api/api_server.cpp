@@ -213,6 +213,8 @@ struct ApiServer::Impl {
   }
 
   void installRoutes();
+  void installHooks();  // exception handler and request counting
+  void describeError(const httplib::Request& req, httplib::Response& res);
   void serveAsset(httplib::Response& res, const std::string& path);
 };
 
@@ -358,28 +360,40 @@ void ApiServer::Impl::installRoutes() {
   // Unknown routes 404, known ones with another method 405; every error has a JSON body.
   server->set_error_handler([this](const httplib::Request& req, httplib::Response& res) {
     if (!res.body.empty()) return;
-    if (res.status == 404) {
-      std::string allowed;
-      for (const Route& r : routes)
-        if (r.method != req.method && std::regex_match(req.path, r.pattern) &&
-            allowed.find(r.method) == std::string::npos)
-          allowed += (allowed.empty() ? "" : ", ") + r.method;
-      if (!allowed.empty()) {
-        res.set_header("Allow", allowed);
-        return sendError(res, 405, "method not allowed", req.method + " " + req.path);
-      }
-      return sendError(res, 404, "not found", req.path);
+    // An exception escaping this handler would end armcapd (httplib calls it outside its
+    // own try): fall back to a fixed body.
+    try {
+      describeError(req, res);
+    } catch (...) {
+      res.set_content("{\"error\":\"error\",\"detail\":\"\"}", kJson);
     }
-    if (res.status == 413)
-      return sendError(
-          res, 413, "payload too large",
-          "request bodies are limited to " + std::to_string(settings.maxBody_bytes) + " bytes");
-    if (res.status == 400)  // httplib refuses a POST without Content-Length before routing
-      return sendError(res, 400, "bad request",
-                       "malformed HTTP request (a POST needs Content-Length; with curl: -d '')");
-    sendError(res, res.status, "error", req.path);
   });
+}
 
+void ApiServer::Impl::describeError(const httplib::Request& req, httplib::Response& res) {
+  if (res.status == 404) {
+    std::string allowed;
+    for (const Route& r : routes)
+      if (r.method != req.method && std::regex_match(req.path, r.pattern) &&
+          allowed.find(r.method) == std::string::npos)
+        allowed += (allowed.empty() ? "" : ", ") + r.method;
+    if (!allowed.empty()) {
+      res.set_header("Allow", allowed);
+      return sendError(res, 405, "method not allowed", req.method + " " + req.path);
+    }
+    return sendError(res, 404, "not found", req.path);
+  }
+  if (res.status == 413)
+    return sendError(
+        res, 413, "payload too large",
+        "request bodies are limited to " + std::to_string(settings.maxBody_bytes) + " bytes");
+  if (res.status == 400)  // httplib refuses a POST without Content-Length before routing
+    return sendError(res, 400, "bad request",
+                     "malformed HTTP request (a POST needs Content-Length; with curl: -d '')");
+  sendError(res, res.status, "error", req.path);
+}
+
+void ApiServer::Impl::installHooks() {
   server->set_exception_handler(
       [](const httplib::Request& req, httplib::Response& res, std::exception_ptr ep) {
         try {
@@ -454,6 +468,7 @@ void ApiServer::start() {
   d.server->set_keep_alive_timeout(1);
   d.server->set_keep_alive_max_count(1000);
   d.installRoutes();
+  d.installHooks();
 
   if (port == 0) {
     d.boundPort = d.server->bind_to_any_port(host);
