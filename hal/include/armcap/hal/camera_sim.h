@@ -13,6 +13,7 @@
 //   replug    the device is back: open() works again (the owner must close() and open())
 //   stall S   no frames for S seconds (read() times out), then frames resume; the device
 //             clock keeps running, so the first frame after a stall shows the gap
+//   hang S    read() blocks for S seconds ignoring its timeout (a wedged driver call)
 // Unknown lines are ignored (lastError() names the last one). Commands take effect at the
 // next open() or read().
 #pragma once
@@ -30,8 +31,9 @@ struct CameraSimSettings {
   Intrinsics intrinsics;                  ///< default: a Kinect v1 colour camera, 640x480
   SimEffects effects;                     ///< default: every flaw on
   uint64_t seed = 1;                      ///< noise and timing stream
-  bool realtime = false;    ///< pace frames at their timestamps (live daemon); else as fast as
-                            ///< rendering goes (recordings, tests)
+  bool realtime = false;    ///< pace frames at their timestamps (live daemon): a reader more
+                            ///< than 0.1 s behind loses the frames it missed, as with a real
+                            ///< device; else as fast as rendering goes (recordings, tests)
   bool loop = false;        ///< after the scene's duration start it again (time keeps going)
   double duration_s = 0;    ///< stop (EndOfStream) after this long; 0 = one scene pass, or
                             ///< never with loop
