@@ -1,7 +1,7 @@
 # tests/api: armcapd's REST API and dashboard (issue 7).
 armcap_test(api_unit_test
-  SOURCES api_unit_test.cpp
-  LIBS daemon_api
+  SOURCES api_unit_test.cpp api_server_test.cpp
+  LIBS daemon_api PkgConfig::HTTPLIB
   LABELS unit)
 
 # The real armcapd on loopback (sim camera, sim GPIO, port 0): endpoints, auth, TLS, errors.

@@ -1,0 +1,153 @@
+// ApiServer over a fake backend on loopback: command timeouts, stop() during a wait, the
+// configured token, listen errors (label unit: no daemon, no camera).
+#include <armcap/daemon/api_server.h>
+
+#include <httplib.h>
+
+#include <gtest/gtest.h>
+
+#include <unistd.h>
+
+#include <chrono>
+#include <filesystem>
+#include <fstream>
+#include <thread>
+
+using namespace armcap::daemon;
+namespace fs = std::filesystem;
+
+namespace {
+
+// Answers start at once, never answers stop (a daemon loop that hangs), refuses delete.
+class FakeBackend : public ApiBackend {
+ public:
+  StatusSnapshot status() override {
+    StatusSnapshot s;
+    s.state = "idle";
+    s.version = "test";
+    return s;
+  }
+  void startSession(CommandReplyFn reply) override { reply({CommandOutcome::Accepted, "", 7}); }
+  void stopSession(CommandReplyFn reply) override { pendingStop = std::move(reply); }
+  void processSession(int64_t, CommandReplyFn reply) override {
+    reply({CommandOutcome::NotFound, "no session", 0});
+  }
+  void deleteSession(int64_t id, CommandReplyFn reply) override {
+    reply({CommandOutcome::Conflict, "session " + std::to_string(id) + " is recording", id});
+  }
+  CommandReplyFn pendingStop;  // called late by the test: must stay safe
+};
+
+class ApiServerFake : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    dir_ = fs::temp_directory_path() / ("armcap-api-server-" + std::to_string(::getpid()));
+    fs::remove_all(dir_);
+    fs::create_directories(dir_);
+    settings_.listen = "127.0.0.1:0";
+    settings_.stateDir = dir_.string();
+    settings_.token = "configured-token-0123456789";
+    settings_.commandTimeout_s = 0.3;
+  }
+  void TearDown() override { fs::remove_all(dir_); }
+
+  httplib::Client client(const ApiServer& server) {
+    httplib::Client cli("127.0.0.1", server.port());
+    cli.set_bearer_token_auth(settings_.token.c_str());
+    return cli;
+  }
+
+  fs::path dir_;
+  ApiSettings settings_;
+  FakeBackend backend_;
+};
+
+TEST_F(ApiServerFake, ConfiguredTokenNoTokenFileAndPortFile) {
+  ApiServer server(settings_, backend_);
+  server.start();
+  EXPECT_GT(server.port(), 0);
+  EXPECT_FALSE(fs::exists(dir_ / "api.token"));  // a configured token writes no file
+  std::ifstream portFile(dir_ / "api.port");
+  int written = 0;
+  portFile >> written;
+  EXPECT_EQ(written, server.port());
+  EXPECT_EQ(server.url(), "http://127.0.0.1:" + std::to_string(server.port()));
+  auto cli = client(server);
+  const auto started = cli.Post("/api/v1/sessions/start", "", "application/json");
+  ASSERT_TRUE(started);
+  EXPECT_EQ(started->status, 201);
+  EXPECT_EQ(started->body, "{\"result\":\"recording\",\"session_id\":7}");
+  EXPECT_EQ(cli.Delete("/api/v1/sessions/3")->status, 409);
+  EXPECT_EQ(cli.Post("/api/v1/sessions/3/process", "", "application/json")->status, 404);
+  server.stop();
+  EXPECT_FALSE(fs::exists(dir_ / "api.port"));
+}
+
+TEST_F(ApiServerFake, UnansweredCommandIs503AfterTheTimeoutAndALateReplyIsHarmless) {
+  ApiServer server(settings_, backend_);
+  server.start();
+  auto cli = client(server);
+  const auto t0 = std::chrono::steady_clock::now();
+  const auto res = cli.Post("/api/v1/sessions/stop", "", "application/json");
+  const double waited_s =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  ASSERT_TRUE(res);
+  EXPECT_EQ(res->status, 503);
+  EXPECT_NE(res->body.find("did not answer"), std::string::npos) << res->body;
+  EXPECT_GE(waited_s, 0.29);
+  EXPECT_LT(waited_s, 3.0);  // bounded by the timeout, not by the hung loop
+  ASSERT_TRUE(backend_.pendingStop);
+  backend_.pendingStop({CommandOutcome::Accepted, "", 1});  // the loop answers too late
+  EXPECT_EQ(cli.Get("/api/v1/status")->status, 200);
+  server.stop();
+  backend_.pendingStop({CommandOutcome::Accepted, "", 1});  // ... even after the server stopped
+}
+
+TEST_F(ApiServerFake, StopEndsAWaitingRequestAt503) {
+  settings_.commandTimeout_s = 30;
+  ApiServer server(settings_, backend_);
+  server.start();
+  int status = 0;
+  std::string body;
+  std::thread caller([&] {
+    auto cli = client(server);
+    const auto res = cli.Post("/api/v1/sessions/stop", "", "application/json");
+    if (res) {
+      status = res->status;
+      body = res->body;
+    }
+  });
+  while (!backend_.pendingStop) std::this_thread::sleep_for(std::chrono::milliseconds(5));
+  const auto t0 = std::chrono::steady_clock::now();
+  server.stop();
+  caller.join();
+  EXPECT_LT(std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(), 5.0);
+  EXPECT_EQ(status, 503);
+  EXPECT_NE(body.find("stopping"), std::string::npos) << body;
+}
+
+TEST_F(ApiServerFake, BadListenAndTlsSettingsAreOneLineErrors) {
+  for (const char* listen : {"8080", "127.0.0.1:", "127.0.0.1:99999", ":80", "127.0.0.1:8o"}) {
+    settings_.listen = listen;
+    ApiServer server(settings_, backend_);
+    EXPECT_THROW(server.start(), ApiError) << listen;
+  }
+  settings_.listen = "127.0.0.1:0";
+  settings_.tlsCert = (dir_ / "missing.pem").string();
+  {
+    ApiServer server(settings_, backend_);
+    EXPECT_THROW(server.start(), ApiError);  // only one of the pair
+  }
+  settings_.tlsKey = (dir_ / "missing-key.pem").string();
+  std::ofstream(dir_ / "missing.pem") << "not a certificate\n";
+  std::ofstream(dir_ / "missing-key.pem") << "not a key\n";
+  ApiServer server(settings_, backend_);
+  try {
+    server.start();
+    FAIL() << "garbage PEM files accepted";
+  } catch (const ApiError& e) {
+    EXPECT_NE(std::string(e.what()).find("not a matching PEM"), std::string::npos) << e.what();
+  }
+}
+
+}  // namespace
