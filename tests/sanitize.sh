@@ -36,13 +36,11 @@ case "$mode" in
   tsan)
     build=${ARMCAP_TSAN_BUILD_DIR:-$top/build-tsan}
     cmake -S "$top" -B "$build" -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo -DARMCAP_TSAN=ON
+    # Only the executables this tree defines (a listing, not grep -q on a pipe: pipefail).
+    defined=$(ninja -C "$build" -t targets all)
     present=()
-    for t in "${tsan_tests[@]}"; do
-      ninja -C "$build" -t targets all | grep -q "^$t:" && present+=("$t")
-    done
-    # The API's test, when the api engineer's target exists.
-    for t in api_unit_test; do
-      ninja -C "$build" -t targets all | grep -q "^$t:" && present+=("$t")
+    for t in "${tsan_tests[@]}" api_unit_test; do
+      grep -q "^$t:" <<<"$defined" && present+=("$t")
     done
     cmake --build "$build" -j "$jobs" --target "${present[@]}"
     # second_deadlock_stack: both stacks of a lock-order inversion; halt: one report fails.

@@ -55,9 +55,10 @@ if [ ! -f "$build/CMakeCache.txt" ]; then
   cmake -S "$top" -B "$build" -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo \
     -DCMAKE_C_COMPILER=clang-14 -DCMAKE_CXX_COMPILER=clang++-14 -DARMCAP_FUZZ=ON >/dev/null
 fi
+defined=$(ninja -C "$build" -t targets all)
 build_targets=()
 for t in "${targets[@]}"; do
-  if [ "$t" = api ] && ! grep -q '^fuzz_api:' <(ninja -C "$build" -t targets all 2>/dev/null); then
+  if [ "$t" = api ] && ! grep -q '^fuzz_api:' <<<"$defined"; then
     echo "fuzz_api: not built (no daemon_api in this tree yet): skipped"
     continue
   fi
