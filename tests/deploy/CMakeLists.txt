@@ -5,3 +5,8 @@ if(TARGET armcapd)
                    ${PROJECT_SOURCE_DIR}/deploy/systemd/armcapd.service.in $<TARGET_FILE:armcapd>)
   set_tests_properties(deploy.unit_verify_and_security PROPERTIES LABELS system TIMEOUT 60)
 endif()
+# Builds armcap_<version>_<arch>.deb from this build tree and checks contents, metadata and
+# lintian (findings explained in lintian-explained.txt).
+add_test(NAME deploy.debian_package
+         COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/check_package.sh ${PROJECT_BINARY_DIR} ${PROJECT_VERSION})
+set_tests_properties(deploy.debian_package PROPERTIES LABELS system TIMEOUT 300 RUN_SERIAL TRUE)
