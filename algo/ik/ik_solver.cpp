@@ -18,7 +18,7 @@
 //      Where neighbours end up too far apart for (2c) (a strict limit below the movement's
 //      speed), a forward pass bounding each sample by its predecessor restores feasibility.
 //   3. Where (2c) is active or (2b) close to its limit, moving one sample at a time can stall,
-//      so overlapping windows of W samples (default 6, i.e. 24 variables) are re-solved
+//      so overlapping windows of W samples (default 8, i.e. 32 variables) are re-solved
 //      jointly by SLSQP with the samples just outside held fixed (continuity at the seams),
 //      warm-started from the sweep result. A window's result is kept only if it is feasible
 //      and not worse.
@@ -238,7 +238,10 @@ class IkSolver {
 
   /// Re-solves samples [first, first + count) jointly (constraints 2a-2c, all terms), the
   /// samples just outside fixed. Keeps the result only if feasible and not worse.
-  IkWindow solveWindow(std::size_t first, std::size_t count, bool includeTorque, int maxEval);
+  /// relativeTolerance: SLSQP's f tolerance (x tolerance 100 times it, in rad); windows use
+  /// 1e-7 (their seams are re-solved anyway), the whole-trajectory reference 1e-10.
+  IkWindow solveWindow(std::size_t first, std::size_t count, bool includeTorque, int maxEval,
+                       double relativeTolerance);
 
   // Window evaluation (public for the NLopt callbacks).
   struct Window {
@@ -424,7 +427,7 @@ void IkSolver::windowViolation(const Window& w, double& velocity_rad, double& to
 }
 
 IkWindow IkSolver::solveWindow(std::size_t first, std::size_t count, bool includeTorque,
-                               int maxEval) {
+                               int maxEval, double relativeTolerance) {
   Window w{this, first, first + count, {}, {}, {}, {}};
   for (std::size_t t = std::max<std::size_t>(w.a, 1); t <= w.b && t < p_.n; ++t)
     if (p_.solvable[t] && p_.solvable[t - 1]) w.pairs.push_back(t);
@@ -465,8 +468,8 @@ IkWindow IkSolver::solveWindow(std::size_t first, std::size_t count, bool includ
   if (!w.torques.empty())
     nlopt_add_inequality_mconstraint(opt.get(), static_cast<unsigned>(8 * w.torques.size()),
                                      windowTorqueConstraint, &w, nullptr);
-  nlopt_set_ftol_rel(opt.get(), 1e-10);
-  nlopt_set_xtol_abs1(opt.get(), 1e-8);
+  nlopt_set_ftol_rel(opt.get(), relativeTolerance);
+  nlopt_set_xtol_abs1(opt.get(), 100 * relativeTolerance);
   nlopt_set_maxeval(opt.get(), maxEval);
   double cost = 0.0;
   const nlopt_result r = nlopt_optimize(opt.get(), x.data(), &cost);
@@ -667,7 +670,7 @@ IkResult solveIk(const IkInput& input, const IkSettings& settings, const IkProgr
     for (std::size_t start = a; start < b; start += stride) {
       const std::size_t count = std::min(window, b - start);
       result.report.windows.push_back(
-          solver.solveWindow(start, count, torqueHere, settings.maxIterationsPerWindow));
+          solver.solveWindow(start, count, torqueHere, settings.maxIterationsPerWindow, 1e-7));
       if (start + count >= b) break;
     }
     t = b;
@@ -704,8 +707,8 @@ IkResult solveIkWholeTrajectory(const IkInput& input, const IkSettings& settings
     }
     std::size_t end = t;
     while (end < p.n && p.solvable[end]) ++end;
-    result.report.windows.push_back(solver.solveWindow(t, end - t, settings.enforceTorqueLimit,
-                                                       100 * settings.maxIterationsPerWindow));
+    result.report.windows.push_back(solver.solveWindow(
+        t, end - t, settings.enforceTorqueLimit, 100 * settings.maxIterationsPerWindow, 1e-10));
     t = end;
   }
   finalizeResult(p, theta, status, result);

@@ -82,16 +82,22 @@ TEST(IkConstraints, StaysSmoothWhereRotationIsUnobservableAndNearGimbal) {
   const algo::IkResult r = algo::solveIk(trial.input, algo::IkSettings{});
   EXPECT_GT(r.report.nearGimbalSamples, 20u);
   EXPECT_GT(r.report.rotationUnobservableSamples, 100u);
-  // Smooth: no step larger than the velocity limit allows, and the hand is still tracked.
-  double largestStep_deg = 0;
+  // Smooth: no step larger than the velocity limit allows, θ3 (which moves no marker) held
+  // by the regularity, and the hand still tracked. θ1 is ill-conditioned at the top (the
+  // arm's direction depends on it through cos θ2): it is held by (2c) only, and flagged.
+  double largestStep_deg = 0, largestRotationStep_deg = 0;
   for (std::size_t t = 1; t < r.samples.size(); ++t)
-    for (int j = 0; j < 4; ++j)
-      largestStep_deg =
-          std::max(largestStep_deg,
-                   rad2deg(std::fabs(r.samples[t].theta_rad[j] - r.samples[t - 1].theta_rad[j])));
-  std::printf("gimbal case: largest step %.2f deg/sample, hand residual RMS %.1f mm\n",
-              largestStep_deg, 1e3 * r.report.handResidualRms_m);
+    for (int j = 0; j < 4; ++j) {
+      const double step =
+          rad2deg(std::fabs(r.samples[t].theta_rad[j] - r.samples[t - 1].theta_rad[j]));
+      largestStep_deg = std::max(largestStep_deg, step);
+      if (j == 2) largestRotationStep_deg = std::max(largestRotationStep_deg, step);
+    }
+  std::printf(
+      "gimbal case: largest step %.2f deg/sample (theta3 %.2f), hand residual RMS %.1f mm\n",
+      largestStep_deg, largestRotationStep_deg, 1e3 * r.report.handResidualRms_m);
   EXPECT_LE(largestStep_deg, 3.0 + 1e-6);
+  EXPECT_LT(largestRotationStep_deg, 1.5);  // measured 0.76
   EXPECT_LT(r.report.handResidualRms_m, 0.008);
 }
 

@@ -70,7 +70,7 @@ struct IkSettings {
   /// Temporal regularity weight w_s: cost per rad² of change between samples at the
   /// reference rate (dimensionless, like cost (1)). Keeps θ3 defined where it is not
   /// observable (straight elbow) and smooth through the Z-X-Y gimbal near 90° abduction.
-  double smoothnessWeight = 2e-3;
+  double smoothnessWeight = 1e-2;
   double referenceRate_Hz = 30.0;  ///< rate at which smoothnessWeight is stated
 
   /// Occlusion cost (3): weight w_oc of the posture regularity towards θref during a
@@ -92,9 +92,9 @@ struct IkSettings {
 
   /// Solver: Gauss–Seidel sweeps of per-sample SLSQP solves, then windowed SLSQP where
   /// coupling constraints (2b, 2c) are active.
-  int maxSweeps = 6;
+  int maxSweeps = 12;
   double sweepRelativeTolerance = 1e-6;  ///< stop sweeping when J improves less than this
-  int refinementWindowSamples = 6;       ///< free samples per refinement window
+  int refinementWindowSamples = 8;       ///< free samples per refinement window
   bool refineWindows = true;             ///< false: sweeps only (for comparisons)
   int maxIterationsPerSample = 100;
   int maxIterationsPerWindow = 300;
