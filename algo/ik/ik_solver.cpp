@@ -23,8 +23,9 @@
 //      warm-started from the sweep result. A window's result is kept only if it is feasible
 //      and not worse.
 // Work is O(N) (a bounded number of sweeps, windows only where constraints bind) and memory
-// O(N): bench_ik measures 58-64 µs of CPU per sample from 10 s to 600 s (6 Hz low-passed
-// input), and test_ik_windowed holds J within 1% of the whole SLSQP solve (+0.37% at N=100).
+// O(N): bench_ik measures 65-71 µs of CPU per sample from 10 s to 600 s (6 Hz low-passed
+// input; 600 s in 1.3 s), and test_ik_windowed holds J within 1% of the whole SLSQP solve
+// (+0.10% at N = 100).
 //
 // Constraint (2d) of the paper, (P4 + P5)² = l1 + l2, equates squared metres with metres and
 // is not what it means; its intent (constant segment lengths, Tao & Hu) holds by construction
