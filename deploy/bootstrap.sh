@@ -3,9 +3,15 @@
 #
 #   deploy/bootstrap.sh demo   install what is missing, build, run the appliance on the
 #                              simulated camera and print the accuracy table
-#   deploy/bootstrap.sh test   install what is missing, build, run the whole test suite
+#   deploy/bootstrap.sh test   install what is missing, build, run the whole test suite,
+#                              then the sanitizer builds and the fuzz targets (below)
 #
 # BUILD_DIR (default: build) chooses the build folder; ARMCAP_JOBS the parallel jobs.
+# Test mode after the main suite, each in its own folder beside BUILD_DIR:
+#   BUILD_DIR-asan   ASan+UBSan build, ctest -L "unit|golden"   (tests/sanitize.sh asan)
+#   BUILD_DIR-tsan   TSan build of the threaded daemon tests     (tests/sanitize.sh tsan)
+#   BUILD_DIR-fuzz-clang   libFuzzer targets, ARMCAP_FUZZ_SECONDS (40) each (tests/fuzz/run_fuzzers.sh)
+# ARMCAP_CI_SANITIZERS=0 skips all three; ARMCAP_SANITIZE_LABELS, ARMCAP_FUZZ_SECONDS shorten them.
 set -euo pipefail
 
 mode=${1:-}
@@ -26,6 +32,7 @@ packages=(
   libcpp-httplib-dev nlohmann-json3-dev libtomlplusplus-dev libcli11-dev
   libgtest-dev libgmock-dev libbenchmark-dev
   librsvg2-bin poppler-utils
+  clang-14 libclang-rt-14-dev
   sqlite3 systemd
   chromium openssl curl          # tests/api: headless dashboard test, TLS certificate, curl
 )
@@ -48,6 +55,11 @@ cmake --build "$build" -j "$jobs"
 case "$mode" in
   test)
     ctest --test-dir "$build" --output-on-failure -j "$jobs"
+    if [ "${ARMCAP_CI_SANITIZERS:-1}" != 0 ]; then
+      ARMCAP_ASAN_BUILD_DIR=$build-asan ARMCAP_JOBS=$jobs "$top/tests/sanitize.sh" asan
+      ARMCAP_TSAN_BUILD_DIR=$build-tsan ARMCAP_JOBS=$jobs "$top/tests/sanitize.sh" tsan
+      ARMCAP_FUZZ_BUILD_DIR=$build-fuzz-clang ARMCAP_JOBS=$jobs "$top/tests/fuzz/run_fuzzers.sh"
+    fi
     ;;
   demo)
     "$top/deploy/demo.sh" "$build"

@@ -25,7 +25,10 @@ case "$mode" in
   asan)
     build=${ARMCAP_ASAN_BUILD_DIR:-$top/build-asan}
     labels=${ARMCAP_SANITIZE_LABELS-unit|golden}
-    cmake -S "$top" -B "$build" -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo -DARMCAP_SANITIZE=ON
+    # -O1: an instrumented heavy file (OpenCV, Eigen, json) took ~35 s of CPU at -O2 with g++;
+    # -O1 keeps the IK tests fast enough and the build inside the CI budget.
+    cmake -S "$top" -B "$build" -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo -DARMCAP_SANITIZE=ON \
+      -DCMAKE_CXX_FLAGS_RELWITHDEBINFO="-O1 -g -DNDEBUG"
     cmake --build "$build" -j "$jobs"
     export ASAN_OPTIONS=${ASAN_OPTIONS:-abort_on_error=1:detect_leaks=1:strict_string_checks=1}
     export UBSAN_OPTIONS=${UBSAN_OPTIONS:-halt_on_error=1:print_stacktrace=1}
@@ -35,7 +38,8 @@ case "$mode" in
     ;;
   tsan)
     build=${ARMCAP_TSAN_BUILD_DIR:-$top/build-tsan}
-    cmake -S "$top" -B "$build" -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo -DARMCAP_TSAN=ON
+    cmake -S "$top" -B "$build" -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo -DARMCAP_TSAN=ON \
+      -DCMAKE_CXX_FLAGS_RELWITHDEBINFO="-O1 -g -DNDEBUG"
     # Only the executables this tree defines (a listing, not grep -q on a pipe: pipefail).
     defined=$(ninja -C "$build" -t targets all)
     present=()
