@@ -2,11 +2,13 @@
 // section of report.json.
 #include <armcap/daemon/process_pipeline.h>
 
+#include <armcap/daemon/camera_factory.h>
 #include <armcap/hal/camera_replay.h>
 
 #include <nlohmann/json.hpp>
 
 #include <algorithm>
+#include <cctype>
 #include <chrono>
 #include <cmath>
 #include <filesystem>
@@ -25,6 +27,15 @@ double secondsSince(Clock::time_point start) {
 
 // subject.json of the recording, then the overrides (flags or config), into the trajectory
 // stage's SubjectInfo.
+// Same rule as the camera factory: "*.oni" (any case) or "file://..." is an OpenNI2 file.
+bool isOniPath(const std::string& path) {
+  if (path.rfind("file://", 0) == 0) return true;
+  if (path.size() < 4) return false;
+  std::string ext = path.substr(path.size() - 4);
+  for (char& c : ext) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+  return ext == ".oni";
+}
+
 SubjectInfo resolveSubject(const std::optional<hal::SubjectInfo>& file,
                            const SubjectOverrides& overrides, const std::string& directory) {
   SubjectInfo subject;
@@ -111,11 +122,27 @@ ProcessResult processRecording(const std::string& recordingDir, const std::strin
   replayOptions.directory = recordingDir;
   replayOptions.realTime = false;
   replayOptions.maxPairGap_s = settings.maxPairGap_s;
-  hal::CameraReplay camera(replayOptions);
-  if (const hal::Status s = camera.open(); !s) throw ProcessError(s.message());
-  const SubjectInfo subject =
-      resolveSubject(camera.recording().subject, settings.subject, recordingDir);
-  if (camera.pairedFrameCount() == 0)
+  // A directory is an armcap recording (recording.md); an .oni file is OpenNI2's, played
+  // by the openni2 backend through the camera factory (no subject.json, no frame count).
+  std::unique_ptr<hal::Camera> camera;
+  const hal::CameraReplay* replay = nullptr;
+  if (isOniPath(recordingDir)) {
+    CameraSettings cameraSettings;
+    cameraSettings.backend = "replay";
+    cameraSettings.realtime = false;
+    cameraSettings.replay.path = recordingDir;
+    hal::Result<std::unique_ptr<hal::Camera>> made = makeCamera(cameraSettings);
+    if (!made) throw ProcessError(made.status().message());
+    camera = std::move(made.value());
+  } else {
+    auto directory = std::make_unique<hal::CameraReplay>(replayOptions);
+    replay = directory.get();
+    camera = std::move(directory);
+  }
+  if (const hal::Status s = camera->open(); !s) throw ProcessError(s.message());
+  const SubjectInfo subject = resolveSubject(replay ? replay->recording().subject : std::nullopt,
+                                             settings.subject, recordingDir);
+  if (replay && replay->pairedFrameCount() == 0)
     throw ProcessError(recordingDir + ": no colour frame has a depth frame within " +
                        std::to_string(settings.maxPairGap_s) + " s (depth.txt)");
   MarkerPipelineSettings markerSettings = settings.markers;
@@ -123,27 +150,33 @@ ProcessResult processRecording(const std::string& recordingDir, const std::strin
   result.markerSettings = markerSettings;
   std::optional<MarkerPipeline> markers;
   try {
-    markers.emplace(camera.info(), markerSettings);
+    markers.emplace(camera->info(), markerSettings);
   } catch (const std::invalid_argument& e) {
     throw ProcessError(std::string("marker settings: ") + e.what());
   }
-  if (const hal::Status s = camera.start(); !s) throw ProcessError(s.message());
+  if (const hal::Status s = camera->start(); !s) throw ProcessError(s.message());
   result.timings.open_s = secondsSince(stepStart);
 
   // 2. Detection-tracking and depth lifting, frame by frame.
   TrajectoryInput input;
   input.subject = subject;
   input.source = "recording " + recordingDir;
-  const std::size_t frameCount = camera.frameCount();
+  const std::size_t frameCount = replay ? replay->frameCount() : 0;
+  int timeouts = 0;
   for (std::size_t k = 0;; ++k) {
     hal::Frame frame;
     stepStart = Clock::now();
-    const hal::ReadStatus status = camera.read(frame, 1000);
+    const hal::ReadStatus status = camera->read(frame, 1000);
     result.timings.decode_s += secondsSince(stepStart);
     if (status == hal::ReadStatus::EndOfStream) break;
-    if (status == hal::ReadStatus::Timeout) continue;
+    if (status == hal::ReadStatus::Timeout) {
+      // Files never time out for long; a stalled source is an error, not an endless loop.
+      if (++timeouts > 10) throw ProcessError(recordingDir + ": no frame for 10 s");
+      continue;
+    }
+    timeouts = 0;
     if (status != hal::ReadStatus::Frame) {
-      const hal::Status error = camera.lastError();
+      const hal::Status error = camera->lastError();
       throw ProcessError(error.message().empty() ? recordingDir + ": replay failed"
                                                  : error.message());
     }
@@ -154,7 +187,7 @@ ProcessResult processRecording(const std::string& recordingDir, const std::strin
     input.hand_m.push_back(sample.bodyAxes_m[algo::kHand]);
     if (progress && frameCount > 0) progress("tracking", double(k + 1) / frameCount);
   }
-  camera.close();
+  camera->close();
   result.markers = markers->summary();
   result.timings.tracking_s = result.markers.trackingTime_s;
   result.timings.lifting_s = result.markers.liftingTime_s;
