@@ -3,20 +3,23 @@
 # 4 subjects x 2 trials with every sensor flaw on, plus the Fig. 5 case (elbow marker covered
 # for 150 frames), each through `armcap simulate` -> `armcap process` -> `armcap eval`.
 #
-#   tests/pipeline/accuracy_table.sh [ARMCAP] [WORKDIR]
+#   tests/pipeline/accuracy_table.sh [ARMCAP] [WORKDIR] [JOBS]
 #     ARMCAP   the armcap binary (default: build/daemon/armcap/armcap)
 #     WORKDIR  where recordings and outputs go (default: /tmp/armcap-accuracy); existing
 #              recordings are reused, so a second run only re-processes.
+#     JOBS     trials run in parallel (default 1)
 # Prints per trial RMS [deg], NRMS [%], r per joint, then the mean +- sd over the 8 trials and
 # the Fig. 5 case (whole trial, and inside the occlusion only). Takes ~1-2 min per trial.
 set -eu
 ARMCAP=${1:-build/daemon/armcap/armcap}
 WORK=${2:-/tmp/armcap-accuracy}
+JOBS=${3:-1}
 OCCLUDE_FROM=12.0   # s: the elbow is covered during the second reach...
 OCCLUDE_TO=17.0     # ...for 5 s = 150 frames at 30 Hz (paper Fig. 5)
 mkdir -p "$WORK"
 
-run() {  # name subject trial seed [simulate options...]
+if [ "${ACCURACY_ONE:-}" = 1 ]; then  # ARMCAP WORK name subject trial seed [simulate options]
+  shift 2
   name=$1 subject=$2 trial=$3 seed=$4
   shift 4
   if [ ! -f "$WORK/$name/rec/truth.csv" ]; then
@@ -29,15 +32,18 @@ run() {  # name subject trial seed [simulate options...]
   "$ARMCAP" eval --truth "$WORK/$name/rec/truth.csv" --estimate "$WORK/$name/out/angles.csv" \
     --json > "$WORK/$name/eval.json"
   echo "done $name" >&2
-}
+  exit 0
+fi
 
-for subject in 1 2 3 4; do
-  for trial in 1 2; do
-    run "s${subject}t${trial}" "$subject" "$trial" "$((100 * subject + trial))"
+{
+  for subject in 1 2 3 4; do
+    for trial in 1 2; do
+      echo "s${subject}t${trial} $subject $trial $((100 * subject + trial))"
+    done
   done
-done
-run fig5 1 1 101 --occlude "elbow:$OCCLUDE_FROM:$OCCLUDE_TO"
-
+  echo "fig5 1 1 101 --occlude elbow:$OCCLUDE_FROM:$OCCLUDE_TO"
+} | ACCURACY_ONE=1 xargs -P "$JOBS" -L 1 sh -c 'shift; exec "$0" "$@"' "$0" _ "$ARMCAP" "$WORK" \
+    2>&1 >/dev/null | grep -v '^$' >&2 || true
 /usr/bin/python3 - "$WORK" "$OCCLUDE_FROM" "$OCCLUDE_TO" <<'PY'
 import csv, json, math, sys
 work, t0, t1 = sys.argv[1], float(sys.argv[2]), float(sys.argv[3])
