@@ -31,8 +31,10 @@ std::optional<json> loadJson(const std::string& path, Status& status) {
       return std::nullopt;
     }
     return document;
-  } catch (const json::parse_error& e) {
+  } catch (const json::exception& e) {
     // e.what() reads "[json.exception.parse_error.101] parse error at line 3, column 5: ...".
+    // Not only parse_error: a number too large for a double ("4488e902") is out_of_range
+    // 406, which escaped and terminated the replay (fuzz_recording).
     std::string what = e.what();
     const std::size_t at = what.find("parse error");
     status = invalid(path,
