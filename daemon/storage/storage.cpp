@@ -103,6 +103,27 @@ struct Storage::Impl {
     }
   }
 
+  // Before a byte of the file changes (WAL mode rewrites the header, migrations add tables):
+  // a newer schema, or another application's tables at user_version 0, is not ours to touch.
+  // Random bytes fail here too, with SQLite's "file is not a database".
+  void refuseForeignOrNewer() {
+    const int version = userVersion();
+    if (version > kSchemaVersion)
+      throw StorageError(name + ": database schema version " + std::to_string(version) +
+                         " is newer than this armcapd (" + std::to_string(kSchemaVersion) +
+                         "): upgrade armcapd");
+    if (version != 0) return;
+    sqlite3_stmt* stmt =
+        prepare("SELECT name FROM sqlite_master WHERE name NOT LIKE 'sqlite_%' LIMIT 1");
+    const std::string table =
+        row(stmt, "inspect tables") ? reinterpret_cast<const char*>(sqlite3_column_text(stmt, 0))
+                                    : "";
+    sqlite3_reset(stmt);
+    if (!table.empty())
+      throw StorageError(name + ": not an armcap database (schema version 0 with a table \"" +
+                         table + "\" of another application): left untouched");
+  }
+
   void open(const std::string& path, int targetVersion) {
     name = path;
     if (sqlite3_open_v2(path.c_str(), &db,
@@ -110,6 +131,7 @@ struct Storage::Impl {
                         nullptr) != SQLITE_OK)
       fail("open");
     sqlite3_busy_timeout(db, 5000);
+    refuseForeignOrNewer();
     // WAL: the API reads while the writer commits; synchronous=NORMAL in WAL mode keeps every
     // committed transaction across a process kill (only power loss may lose the last ones).
     sqlite3_stmt* stmt = prepare("PRAGMA journal_mode=WAL");
