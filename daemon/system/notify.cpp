@@ -51,7 +51,11 @@ void Notifier::connectTo(const std::string& socketPath) {
 
 bool Notifier::send(const std::string& assignments) {
   if (fd_ < 0) return false;
-  return ::send(fd_, assignments.data(), assignments.size(), MSG_NOSIGNAL) ==
+  // MSG_DONTWAIT: the event loop must never wait on the service manager. A reader that does
+  // not keep up (net.unix.max_dgram_qlen, 10 by default) loses this datagram instead of
+  // blocking SIGTERM and the LEDs (found by faults_camera_test: armcapd ignored SIGTERM once
+  // ten WATCHDOG=1 sat unread).
+  return ::send(fd_, assignments.data(), assignments.size(), MSG_NOSIGNAL | MSG_DONTWAIT) ==
          static_cast<ssize_t>(assignments.size());
 }
 

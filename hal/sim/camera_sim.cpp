@@ -36,7 +36,8 @@ struct CameraSim::Impl {
   std::string controlBuffer;
   bool unplugged = false;
   double stallUntil_host_s = 0;
-  double pendingSkip_s = 0;  // stall seconds still to leave as a gap in the device clock
+  double pendingSkip_s = 0;     // stall seconds still to leave as a gap in the device clock
+  double hangUntil_host_s = 0;  // "hang S": read() blocks past its timeout (a wedged driver)
   Status lastError;
 
   void pollControl();
@@ -92,6 +93,12 @@ void CameraSim::Impl::handleCommand(const std::string& line) {
     } else {
       lastError = {ErrorCode::InvalidArgument, "control FIFO: 'stall' needs seconds > 0: " + line};
     }
+  } else if (command == "hang") {
+    double seconds = 0;
+    if (words >> seconds && seconds > 0 && std::isfinite(seconds))
+      hangUntil_host_s = monotonicNow_s() + seconds;
+    else
+      lastError = {ErrorCode::InvalidArgument, "control FIFO: 'hang' needs seconds > 0: " + line};
   } else {
     lastError = {ErrorCode::InvalidArgument, "control FIFO: unknown command '" + line + "'"};
   }
@@ -160,6 +167,8 @@ ReadStatus CameraSim::read(Frame& frame, int timeout_ms) {
     m.lastError = {ErrorCode::DeviceLost, "simulated camera unplugged"};
     return ReadStatus::DeviceLost;
   }
+  while (monotonicNow_s() < m.hangUntil_host_s)  // the watchdog's case: no timeout honoured
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
   const double deadline_s = monotonicNow_s() + std::max(0, timeout_ms) * 1e-3;
   // A stall: nothing until it is over (or the caller's timeout).
   while (monotonicNow_s() < m.stallUntil_host_s) {
