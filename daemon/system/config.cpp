@@ -34,6 +34,26 @@ int parseClock(const std::string& text) {
 
 std::string quoted(const std::string& s) { return "\"" + s + "\""; }
 
+// A TOML basic string: --check-config's output must parse back to the same value, and a
+// path or device with a backslash or quote did not (fuzz_config).
+std::string tomlString(const std::string& s) {
+  std::string out = "\"";
+  for (const char c : s) {
+    const auto u = static_cast<unsigned char>(c);
+    if (c == '"' || c == '\\') {
+      out += '\\';
+      out += c;
+    } else if (u < 0x20 || u == 0x7f) {
+      char escape[8];
+      std::snprintf(escape, sizeof escape, "\\u%04X", u);
+      out += escape;
+    } else {
+      out += c;
+    }
+  }
+  return out + "\"";
+}
+
 // Reads one table, remembering which keys it consumed so that leftovers are reported.
 class TableReader {
  public:
@@ -287,7 +307,7 @@ DaemonConfig loadConfig(const std::string& path) {
 }
 
 std::string formatConfig(const DaemonConfig& c) {
-  auto str = [](const std::string& s) { return quoted(s); };
+  auto str = [](const std::string& s) { return tomlString(s); };
   auto num = [](double v) {
     char text[64];
     std::snprintf(text, sizeof text, "%.10g", v);
