@@ -55,6 +55,10 @@ armcap_test(fuzz_regressions_recording_test
   SOURCES regressions/recording_regression_test.cpp
   LIBS hal_replay
   LABELS unit)
+armcap_test(fuzz_regressions_config_test
+  SOURCES regressions/config_regression_test.cpp
+  LIBS daemon_system
+  LABELS unit)
 armcap_test(fuzz_regressions_process_config_test
   SOURCES regressions/process_config_regression_test.cpp
   LIBS daemon_pipeline
