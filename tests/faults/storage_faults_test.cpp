@@ -144,6 +144,11 @@ TEST(StorageFaults, DISABLED_UnusableDatabaseLeavesTheDaemonUpInFault) {
 // Expectation: the disk fills while recording. The session is closed and kept up to the last
 // good batch, the fault LED is lit and /api/v1/status names the full storage, a press does
 // not start a session until space returns, and the database stays intact.
+// DISABLED (measured on a 4 MB tmpfs filled with a file): /api/v1/status does carry SQLite's
+// "database or disk is full" under storage.error, but the session stays in state recording
+// (the capture thread keeps feeding a writer whose batches fail), no fault LED, and a press
+// then just stops it. Needs a storage-full event in SessionMachine (stop the session cut
+// short, fault until a write succeeds again) and an EndReason for it: more than the time left.
 TEST(StorageFaults, DISABLED_DiskFullWhileRecording) {
   FaultDaemon daemon("diskfull");
   daemon.schedule = windowFarFromNow();
