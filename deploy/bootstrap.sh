@@ -35,6 +35,7 @@ packages=(
   clang-14 libclang-rt-14-dev
   sqlite3 systemd
   chromium openssl curl          # tests/api: headless dashboard test, TLS certificate, curl
+  lintian                        # tests/deploy: the Debian package check
 )
 
 missing=()
