@@ -45,6 +45,16 @@ if(ARMCAP_WITH_OPENNI2)
   target_compile_definitions(cmd_cameras_test PRIVATE ARMCAP_OPENNI2_SANDBOX="${sandbox}")
   add_dependencies(cmd_cameras_test armcap ArmcapVirtual)
 
+  # `armcap process FILE.oni` against the same recording as a directory (issue 5): a
+  # simulated recording -> virtual driver -> OpenNI2's Recorder -> .oni; angles compared.
+  find_program(ARMCAP_PYTHON3 python3)
+  if(ARMCAP_PYTHON3)
+    add_test(NAME oni_process_test
+             COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/oni_process_test.sh $<TARGET_FILE:armcap>
+                     ${sandbox})
+    set_tests_properties(oni_process_test PROPERTIES LABELS system TIMEOUT 90)
+  endif()
+
   # The system OpenNI2 with its stock drivers: a real PrimeSense/Asus device if plugged in.
   armcap_test(openni2_hardware_test SOURCES camera_openni2_hardware_test.cpp LIBS hal_openni2
               LABELS hardware TIMEOUT 60)
