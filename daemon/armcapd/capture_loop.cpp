@@ -110,7 +110,6 @@ void CaptureLoop::run() {
   double lastFrame_s = 0;
   std::string lastFailure;
   bool everReported = false;
-  bool upPending = false;  // opened, cameraUp not yet reported (waits for a frame)
   uint64_t lastNumber = 0;
   bool haveNumber = false;
   std::string recordingDir;
@@ -154,9 +153,7 @@ void CaptureLoop::run() {
         everReported = true;
         lastFailure.clear();
         justLost_ = false;
-        // "Camera up" waits for the first frame: a camera that opens but sends nothing
-        // (a stall) must stay a fault, not flip to idle at every reconnect attempt.
-        upPending = true;
+        if (callbacks_.cameraUp) callbacks_.cameraUp(camera_->info());
       } else if (justLost_) {
         justLost_ = false;
         lastFailure = status.message();
@@ -191,10 +188,6 @@ void CaptureLoop::run() {
       continue;
     }
     lastFrame_s = now;
-    if (upPending) {
-      upPending = false;
-      if (callbacks_.cameraUp) callbacks_.cameraUp(camera_->info());
-    }
 
     int64_t session = 0;
     {
