@@ -28,31 +28,48 @@ double number(const toml::node& n, const std::string& where) {
   throw ProcessError(where + ": expected a number");
 }
 int integer(const toml::node& n, const std::string& where) {
-  if (auto v = n.value<int64_t>()) {
-    // Checked before narrowing: filter_order = 4294967298 must not become 2.
-    if (*v < std::numeric_limits<int>::min() || *v > std::numeric_limits<int>::max())
-      throw ProcessError(where + ": out of range");
-    return static_cast<int>(*v);
-  }
-  throw ProcessError(where + ": expected an integer");
+  // Integer nodes only: toml++'s float-to-int conversion casts out-of-range doubles
+  // (filter_order = 1e300) to int64 before checking, which is undefined behaviour (found by
+  // fuzz_process_config).
+  const toml::value<int64_t>* v = n.as_integer();
+  if (v == nullptr) throw ProcessError(where + ": expected an integer");
+  // Checked before narrowing: filter_order = 4294967298 must not become 2.
+  if (v->get() < std::numeric_limits<int>::min() || v->get() > std::numeric_limits<int>::max())
+    throw ProcessError(where + ": out of range");
+  return static_cast<int>(v->get());
 }
 std::string text(const toml::node& n, const std::string& where) {
   if (auto v = n.value<std::string>()) return *v;
   throw ProcessError(where + ": expected a string");
 }
-double positive(const toml::node& n, const std::string& where) {
+std::string bounds(double lo, double hi) {
+  std::ostringstream out;
+  out << lo << " and " << hi;
+  return out.str();
+}
+std::string formatted(double v) {
+  std::ostringstream out;
+  out << v;
+  return out.str();
+}
+// Upper bounds keep a typo from reaching the tracker or the IK as a resource problem
+// (roi_upsample = 2000000000 asked OpenCV for a terabyte image): each is well beyond any
+// value that makes sense for a Kinect-class camera and a human arm.
+double positive(const toml::node& n, const std::string& where, double hi) {
   const double v = number(n, where);
   if (!(v > 0)) throw ProcessError(where + ": must be positive");
+  if (v > hi) throw ProcessError(where + ": must be at most " + formatted(hi));
   return v;
 }
-double nonNegative(const toml::node& n, const std::string& where) {
+double nonNegative(const toml::node& n, const std::string& where, double hi) {
   const double v = number(n, where);
   if (v < 0) throw ProcessError(where + ": must be 0 (estimate) or positive");
+  if (v > hi) throw ProcessError(where + ": must be between " + bounds(0, hi));
   return v;
 }
-int atLeast(const toml::node& n, const std::string& where, int lo) {
+int inRange(const toml::node& n, const std::string& where, int lo, int hi) {
   const int v = integer(n, where);
-  if (v < lo) throw ProcessError(where + ": must be at least " + std::to_string(lo));
+  if (v < lo || v > hi) throw ProcessError(where + ": must be between " + bounds(lo, hi));
   return v;
 }
 
@@ -85,51 +102,56 @@ void loadProcessConfig(const std::string& path, ProcessSettings& s) {
   }
   TrajectorySettings& t = s.trajectory;
   std::optional<double> maxGap_s;  // needs the rate, which may come later in the table
-  applySection(
-      root, path, "pipeline",
-      {{"resample_rate_hz",
-        [&](const toml::node& n, const std::string& w) {
-          t.signal.resample.rate_Hz = positive(n, w);
-        }},
-       {"max_gap_s", [&](const toml::node& n, const std::string& w) { maxGap_s = positive(n, w); }},
-       {"filter_cutoff_hz",
-        [&](const toml::node& n, const std::string& w) {
-          t.signal.lowPass.cutoff_Hz = positive(n, w);
-        }},
-       {"filter_order", [&](const toml::node& n,
-                            const std::string& w) { t.signal.lowPass.order = atLeast(n, w, 1); }},
-       {"ik_window_samples", [&](const toml::node& n, const std::string& w) {
-          t.ik.refinementWindowSamples = atLeast(n, w, 1);
-        }}});
+  applySection(root, path, "pipeline",
+               {{"resample_rate_hz",
+                 [&](const toml::node& n, const std::string& w) {
+                   t.signal.resample.rate_Hz = positive(n, w, 1000);
+                 }},
+                {"max_gap_s",
+                 [&](const toml::node& n, const std::string& w) { maxGap_s = positive(n, w, 60); }},
+                {"filter_cutoff_hz",
+                 [&](const toml::node& n, const std::string& w) {
+                   t.signal.lowPass.cutoff_Hz = positive(n, w, 500);
+                 }},
+                {"filter_order",
+                 [&](const toml::node& n, const std::string& w) {
+                   t.signal.lowPass.order = inRange(n, w, 1, 12);
+                 }},
+                {"ik_window_samples", [&](const toml::node& n, const std::string& w) {
+                   t.ik.refinementWindowSamples = inRange(n, w, 1, 1000);
+                 }}});
   if (maxGap_s) {
     // Gaps shorter than this are filled: in samples of the resampled rate.
     t.signal.gapFill.maxGap_samples =
         std::max(1, static_cast<int>(std::lround(*maxGap_s * t.signal.resample.rate_Hz)));
   }
   SubjectOverrides& subject = s.subject;
-  applySection(
-      root, path, "subject",
-      {{"side",
-        [&](const toml::node& n, const std::string& w) {
-          const std::string v = text(n, w);
-          if (v != "left" && v != "right")
-            throw ProcessError(w + ": expected \"left\" or \"right\"");
-          subject.side = v == "left" ? algo::Side::Left : algo::Side::Right;
-        }},
-       {"upper_arm_length_m",
-        [&](const toml::node& n, const std::string& w) { subject.upperArm_m = nonNegative(n, w); }},
-       {"forearm_length_m",
-        [&](const toml::node& n, const std::string& w) { subject.forearm_m = nonNegative(n, w); }},
-       {"height_m",
-        [&](const toml::node& n, const std::string& w) { subject.height_m = positive(n, w); }},
-       {"mass_kg",
-        [&](const toml::node& n, const std::string& w) { subject.mass_kg = positive(n, w); }},
-       {"sex", [&](const toml::node& n, const std::string& w) {
-          const std::string v = text(n, w);
-          if (v != "male" && v != "female")
-            throw ProcessError(w + ": expected \"male\" or \"female\"");
-          subject.sex = v == "male" ? algo::Sex::Male : algo::Sex::Female;
-        }}});
+  applySection(root, path, "subject",
+               {{"side",
+                 [&](const toml::node& n, const std::string& w) {
+                   const std::string v = text(n, w);
+                   if (v != "left" && v != "right")
+                     throw ProcessError(w + ": expected \"left\" or \"right\"");
+                   subject.side = v == "left" ? algo::Side::Left : algo::Side::Right;
+                 }},
+                {"upper_arm_length_m",
+                 [&](const toml::node& n, const std::string& w) {
+                   subject.upperArm_m = nonNegative(n, w, 1);
+                 }},
+                {"forearm_length_m",
+                 [&](const toml::node& n, const std::string& w) {
+                   subject.forearm_m = nonNegative(n, w, 1);
+                 }},
+                {"height_m", [&](const toml::node& n,
+                                 const std::string& w) { subject.height_m = positive(n, w, 3); }},
+                {"mass_kg", [&](const toml::node& n,
+                                const std::string& w) { subject.mass_kg = positive(n, w, 500); }},
+                {"sex", [&](const toml::node& n, const std::string& w) {
+                   const std::string v = text(n, w);
+                   if (v != "male" && v != "female")
+                     throw ProcessError(w + ": expected \"male\" or \"female\"");
+                   subject.sex = v == "male" ? algo::Sex::Male : algo::Sex::Female;
+                 }}});
   algo::TrackerParams& tracker = s.markers.tracker;
   applySection(
       root, path, "markers",
@@ -137,55 +159,60 @@ void loadProcessConfig(const std::string& path, ProcessSettings& s) {
                           const std::string& w) { tracker.markers.dictionary.name = text(n, w); }},
        {"shoulder_id",
         [&](const toml::node& n, const std::string& w) {
-          tracker.markers.shoulderId = atLeast(n, w, 0);
+          tracker.markers.shoulderId = inRange(n, w, 0, 9999);
         }},
-       {"elbow_id", [&](const toml::node& n,
-                        const std::string& w) { tracker.markers.elbowId = atLeast(n, w, 0); }},
+       {"elbow_id",
+        [&](const toml::node& n, const std::string& w) {
+          tracker.markers.elbowId = inRange(n, w, 0, 9999);
+        }},
        {"hand_id", [&](const toml::node& n,
-                       const std::string& w) { tracker.markers.handId = atLeast(n, w, 0); }},
+                       const std::string& w) { tracker.markers.handId = inRange(n, w, 0, 9999); }},
        {"size_m", [&](const toml::node& n, const std::string& w) {
-          tracker.markers.markerSize_m = positive(n, w);
+          tracker.markers.markerSize_m = positive(n, w, 1);
         }}});
   applySection(
       root, path, "tracker",
       {{"reanchor_every_frames",
         [&](const toml::node& n, const std::string& w) {
-          tracker.reanchorEvery_frames = atLeast(n, w, 1);
+          tracker.reanchorEvery_frames = inRange(n, w, 1, 100000);
         }},
-       {"roi_upsample",
-        [&](const toml::node& n, const std::string& w) { tracker.roiUpsample = atLeast(n, w, 1); }},
+       {"roi_upsample", [&](const toml::node& n,
+                            const std::string& w) { tracker.roiUpsample = inRange(n, w, 1, 8); }},
        {"roi_margin_sides",
         [&](const toml::node& n, const std::string& w) {
-          tracker.roiMargin_sides = positive(n, w);
+          tracker.roiMargin_sides = positive(n, w, 20);
         }},
        {"full_frame_search_every_frames",
         [&](const toml::node& n, const std::string& w) {
-          tracker.fullFrameSearchEvery_frames = atLeast(n, w, 1);
+          tracker.fullFrameSearchEvery_frames = inRange(n, w, 1, 100000);
         }},
        {"max_features",
-        [&](const toml::node& n, const std::string& w) { tracker.maxFeatures = atLeast(n, w, 3); }},
+        [&](const toml::node& n, const std::string& w) {
+          tracker.maxFeatures = inRange(n, w, 3, 10000);
+        }},
        {"min_tracked_points",
         [&](const toml::node& n, const std::string& w) {
-          tracker.minTrackedPoints = atLeast(n, w, 1);
+          tracker.minTrackedPoints = inRange(n, w, 1, 10000);
         }},
        {"forward_backward_max_px", [&](const toml::node& n, const std::string& w) {
-          tracker.forwardBackwardMax_px = positive(n, w);
+          tracker.forwardBackwardMax_px = positive(n, w, 100);
         }}});
   algo::DepthLiftParams& depth = s.markers.depth;
-  applySection(root, path, "depth",
-               {{"sampling",
-                 [&](const toml::node& n, const std::string& w) {
-                   try {
-                     depth.sampling = algo::depthSamplingFromString(text(n, w).c_str());
-                   } catch (const std::invalid_argument& e) {
-                     throw ProcessError(w + ": " + e.what());
-                   }
-                 }},
-                {"quad_scale", [&](const toml::node& n,
-                                   const std::string& w) { depth.quadScale = positive(n, w); }},
-                {"outlier_threshold_m", [&](const toml::node& n, const std::string& w) {
-                   depth.outlierThreshold_m = positive(n, w);
-                 }}});
+  applySection(
+      root, path, "depth",
+      {{"sampling",
+        [&](const toml::node& n, const std::string& w) {
+          try {
+            depth.sampling = algo::depthSamplingFromString(text(n, w).c_str());
+          } catch (const std::invalid_argument& e) {
+            throw ProcessError(w + ": " + e.what());
+          }
+        }},
+       {"quad_scale",
+        [&](const toml::node& n, const std::string& w) { depth.quadScale = positive(n, w, 1.5); }},
+       {"outlier_threshold_m", [&](const toml::node& n, const std::string& w) {
+          depth.outlierThreshold_m = positive(n, w, 1);
+        }}});
   // Combinations checked where they are used (tracker ids distinct, dictionary known).
 }
 

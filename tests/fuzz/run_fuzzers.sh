@@ -8,6 +8,10 @@
 #
 # ARMCAP_FUZZ_BUILD_DIR  build folder (default: build-fuzz-clang at the top)
 # ARMCAP_FUZZ_SECONDS    fuzzing time per target, seconds (default 40)
+# ARMCAP_FUZZ_SEED       libFuzzer's random seed (default 1). Fixed so that CI replays the
+#                        same sequence of inputs as the run a developer checked locally for
+#                        longer: a CI failure is then a regression of the code, not a new
+#                        find by chance. Set it to 0 for a fresh random seed when hunting.
 # ARMCAP_FUZZ_PARALLEL   targets fuzzed at once (default: the number of cores, at most 2)
 # ARMCAP_FUZZ_OUT        where the working corpora, logs and crash inputs go
 #                        (default: BUILD/fuzz-out; the committed corpora are not modified)
@@ -17,6 +21,7 @@ set -euo pipefail
 top=$(cd "$(dirname "$0")/../.." && pwd)
 build=${ARMCAP_FUZZ_BUILD_DIR:-$top/build-fuzz-clang}
 seconds=${ARMCAP_FUZZ_SECONDS:-40}
+seed=${ARMCAP_FUZZ_SEED:-1}
 cores=$(nproc)
 parallel=${ARMCAP_FUZZ_PARALLEL:-$((cores < 2 ? cores : 2))}
 jobs=${ARMCAP_JOBS:-$cores}
@@ -33,8 +38,10 @@ fuzz_one() {
   [ -f "$top/tests/fuzz/dict/$target.dict" ] && dict=(-dict="$top/tests/fuzz/dict/$target.dict")
   # -timeout: one input slower than 10 s is a hang; -rss_limit_mb: a parser allocating
   # gigabytes for a small input is a finding too. Leak detection stays on (ASan default).
-  "$binary" "${dict[@]}" -max_total_time="$seconds" -timeout=10 -rss_limit_mb=2048 \
-    -max_len=65536 -print_final_stats=1 -artifact_prefix="$work/crashes/" "$work/corpus" \
+  # -reload=0: the corpus is not re-read while fuzzing, so the run depends on the seed only.
+  "$binary" "${dict[@]}" -seed="$seed" -reload=0 -max_total_time="$seconds" -timeout=10 \
+    -rss_limit_mb=2048 -max_len=65536 -print_final_stats=1 -artifact_prefix="$work/crashes/" \
+    "$work/corpus" \
     >"$work/log.txt" 2>&1 || status=$?
   local runs cov
   runs=$(sed -n 's/^stat::number_of_executed_units: *//p' "$work/log.txt" | tail -1)
@@ -68,7 +75,7 @@ cmake --build "$build" --target "${build_targets[@]}" -j "$jobs"
 
 export ASAN_OPTIONS=${ASAN_OPTIONS:-abort_on_error=1:detect_leaks=1}
 export UBSAN_OPTIONS=${UBSAN_OPTIONS:-halt_on_error=1:print_stacktrace=1}
-export top build seconds out
+export top build seconds seed out
 export -f fuzz_one
 printf '%s\n' "${build_targets[@]#fuzz_}" |
   xargs -P "$parallel" -I{} bash -c 'fuzz_one "$1"' _ {} |
@@ -77,4 +84,4 @@ if grep -q FAILED "$out.summary"; then
   echo "run_fuzzers: a fuzz target failed; reproduce with: BINARY INPUT (see above)" >&2
   exit 1
 fi
-echo "run_fuzzers: ${#build_targets[@]} targets, ${seconds} s each, no crash"
+echo "run_fuzzers: ${#build_targets[@]} targets, ${seconds} s each (seed $seed), no crash"

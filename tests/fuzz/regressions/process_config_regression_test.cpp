@@ -80,6 +80,40 @@ TEST(ProcessConfigRegression, SegmentLengthsAreZeroOrPositive) {
   EXPECT_NEAR(*settings.subject.forearm_m, 0.35, 1e-12);
 }
 
+// fuzz_process_config (CI, 2026-12-12): `filter_order = 1e300` made toml++ cast a double
+// beyond int64 to int64 (undefined behaviour, UBSan value.h:1127). Integer keys take integer
+// nodes only, so a float is refused by name before any conversion.
+TEST(ProcessConfigRegression, FloatsForIntegerKeysAreRefusedBeforeConversion) {
+  for (const char* value : {"1e300", "-1e300", "2.0", "2.5"}) {
+    SCOPED_TRACE(value);
+    EXPECT_NE(load(std::string("[pipeline]\nfilter_order = ") + value + "\n")
+                  .find("[pipeline] filter_order: expected an integer"),
+              std::string::npos);
+  }
+}
+
+// No upper bounds: `roi_upsample = 2000000000` was accepted and asked OpenCV for a
+// terabyte-sized ROI; `filter_order = 40` reached the filter design, which refuses it
+// without naming the file. Each key now names its range.
+TEST(ProcessConfigRegression, ValuesBeyondTheirRangeAreRefusedWithTheRange) {
+  EXPECT_NE(load("[tracker]\nroi_upsample = 2000000000\n")
+                .find("[tracker] roi_upsample: must be between 1 and 8"),
+            std::string::npos);
+  EXPECT_NE(load("[pipeline]\nfilter_order = 40\n")
+                .find("[pipeline] filter_order: must be between 1 and 12"),
+            std::string::npos);
+  EXPECT_NE(load("[pipeline]\nresample_rate_hz = 1e9\n")
+                .find("[pipeline] resample_rate_hz: must be at most 1000"),
+            std::string::npos);
+  EXPECT_NE(load("[subject]\nmass_kg = 5000\n").find("[subject] mass_kg: must be at most 500"),
+            std::string::npos);
+  EXPECT_NE(load("[subject]\nupper_arm_length_m = 3\n")
+                .find("[subject] upper_arm_length_m: must be between 0 and 1"),
+            std::string::npos);
+  // The bounds themselves are accepted.
+  EXPECT_EQ(load("[tracker]\nroi_upsample = 8\n[pipeline]\nfilter_order = 12\n"), "");
+}
+
 // The limits still admit every value of config/armcapd.toml.
 TEST(ProcessConfigRegression, TheShippedConfigStillLoads) {
   ProcessSettings settings;
