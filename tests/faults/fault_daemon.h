@@ -2,6 +2,8 @@
 // FIFOs, API on port 0) on a chosen state dir, with a fake systemd notify socket.
 #pragma once
 
+#include <armcap/daemon/storage.h>
+
 #include <httplib.h>
 
 #include <fcntl.h>
@@ -37,6 +39,24 @@ inline std::string slurp(const fs::path& path) {
 
 inline void pause_s(double seconds) {
   std::this_thread::sleep_for(std::chrono::duration<double>(seconds));
+}
+
+// Polls the database (opened afresh each time, as a second process would) until
+// pred(storage) holds or timeout_s passes; a database not written yet or busy is retried.
+template <typename Pred>
+bool waitForDb(const std::string& database, double timeout_s, Pred pred) {
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::duration<double>(timeout_s);
+  while (std::chrono::steady_clock::now() < deadline) {
+    try {
+      if (fs::exists(database)) {
+        daemon::Storage storage(database);
+        if (pred(storage)) return true;
+      }
+    } catch (const daemon::StorageError&) {
+    }
+    pause_s(0.1);
+  }
+  return false;
 }
 
 // A schedule window 12 h away from the current local time (jobs must wait).

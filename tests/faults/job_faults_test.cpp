@@ -15,22 +15,6 @@ using namespace armcap::test;
 
 namespace {
 
-template <typename Pred>
-bool waitForDb(const std::string& database, double timeout_s, Pred pred) {
-  const auto deadline = std::chrono::steady_clock::now() + std::chrono::duration<double>(timeout_s);
-  while (std::chrono::steady_clock::now() < deadline) {
-    try {
-      if (fs::exists(database)) {
-        Storage storage(database);
-        if (pred(storage)) return true;
-      }
-    } catch (const StorageError&) {
-    }
-    pause_s(0.1);
-  }
-  return false;
-}
-
 bool jobIs(Storage& s, JobState state) {
   const auto job = s.jobForSession(1);
   return job && job->state == state;

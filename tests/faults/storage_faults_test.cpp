@@ -16,23 +16,6 @@ using namespace armcap::test;
 
 namespace {
 
-// Polls the database until pred(storage) or timeout.
-template <typename Pred>
-bool waitForDb(const std::string& database, double timeout_s, Pred pred) {
-  const auto deadline = std::chrono::steady_clock::now() + std::chrono::duration<double>(timeout_s);
-  while (std::chrono::steady_clock::now() < deadline) {
-    try {
-      if (fs::exists(database)) {
-        Storage storage(database);
-        if (pred(storage)) return true;
-      }
-    } catch (const StorageError&) {
-    }
-    pause_s(0.2);
-  }
-  return false;
-}
-
 // Writes zeros into path until the filesystem refuses (ENOSPC); the bytes written.
 long long fillDisk(const fs::path& path) {
   const int fd = ::open(path.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
