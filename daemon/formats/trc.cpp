@@ -13,10 +13,32 @@ namespace {
 using detail::LineReader;
 
 /// Names at fields 2, 5, 8, ... of a names row (Frame#, Time, name, '', '', name, ...).
-std::vector<std::string> markerNames(const std::vector<std::string_view>& fields) {
+/// Marker m's data is columns 3m+3..3m+5 of every row, so the names must keep that layout:
+/// skipping an empty slot gave the names after it the previous marker's columns (and, in a
+/// Vicon CSV, its unit) without a word (fuzz_trc, fuzz_vicon_csv). An empty slot before a
+/// name, or a name off a marker's first column, is an error; empty slots after the last
+/// name are padding (trailing delimiters, which spreadsheets write).
+std::vector<std::string> markerNames(const std::vector<std::string_view>& fields,
+                                     const LineReader& reader) {
   std::vector<std::string> names;
-  for (std::size_t i = 2; i < fields.size(); i += 3) {
-    if (!fields[i].empty()) names.emplace_back(fields[i]);
+  std::size_t firstUnnamed = 0;  // field of the first empty slot so far; 0 = none
+  for (std::size_t i = 2; i < fields.size(); ++i) {
+    if (fields[i].empty()) {
+      if ((i - 2) % 3 == 0 && firstUnnamed == 0) firstUnnamed = i;
+      continue;
+    }
+    const std::string name(fields[i]);
+    const std::string column = "column " + std::to_string(i + 1);
+    if ((i - 2) % 3 != 0) {
+      reader.fail("marker name '" + name + "' is in " + column +
+                  ", not in a marker's first column (3, 6, 9, ...): the names row is shifted");
+    }
+    if (firstUnnamed != 0) {
+      reader.fail("marker " + std::to_string((firstUnnamed - 2) / 3 + 1) + " (column " +
+                  std::to_string(firstUnnamed + 1) + ") has no name but '" + name + "' (" + column +
+                  ") follows it: name it, or delete its three columns from every row");
+    }
+    names.push_back(name);
   }
   return names;
 }
@@ -122,7 +144,7 @@ MarkerTable readTrc(std::istream& in, const std::string& sourceName) {
   if (nameFields.size() < 2 || nameFields[0] != "Frame#") {
     reader.fail("marker names line must start with 'Frame#' and 'Time'");
   }
-  table.names = markerNames(nameFields);
+  table.names = markerNames(nameFields, reader);
   if (table.names.size() != markerCount) {
     reader.fail("header says " + std::to_string(markerCount) + " markers but the names line has " +
                 std::to_string(table.names.size()));
@@ -220,7 +242,7 @@ MarkerTable readViconCsv(std::istream& in, const std::string& sourceName) {
   table.dataRate_Hz = detail::parseNumber(detail::splitFields(line, ',')[0], reader, "rate");
   if (!(table.dataRate_Hz > 0.0)) reader.fail("rate must be > 0");
   if (!reader.next(line)) reader.fail("truncated Vicon CSV: no marker names row");
-  table.names = markerNames(detail::splitFields(line, ','));
+  table.names = markerNames(detail::splitFields(line, ','), reader);
   if (table.names.empty()) reader.fail("no marker names in the names row");
   if (!reader.next(line)) reader.fail("truncated Vicon CSV: no Frame/Sub Frame/X/Y/Z row");
   const auto axisFields = detail::splitFields(line, ',');

@@ -8,6 +8,8 @@
 #include <sstream>
 #include <string>
 
+#include "format_test_support.h"
+
 namespace {
 
 using armcap::algo::kNaN;
@@ -22,18 +24,8 @@ using armcap::daemon::readMot;
 using armcap::daemon::writeAnglesCsv;
 using armcap::daemon::writeAnglesMot;
 
-const std::string kDataDir = ARMCAP_TEST_DATA_DIR "/pyomeca-upperlimb-vicon";
-
-template <typename Reader>
-std::string errorOf(Reader read, const std::string& text) {
-  std::istringstream in(text);
-  try {
-    read(in, "bad.file");
-  } catch (const FormatError& e) {
-    return e.what();
-  }
-  return "";
-}
+using armcap::test::formatErrorOf;
+const std::string& kDataDir = armcap::test::kPyomecaDir;
 
 AngleTable smallTable() {
   AngleTable t;
@@ -68,18 +60,18 @@ TEST(AnglesCsv, RoundTrip) {
 TEST(AnglesCsv, MalformedFilesGiveOneClearError) {
   auto read = [](std::istream& in, const std::string& name) { readAnglesCsv(in, name); };
   const std::string header = armcap::daemon::kAnglesCsvHeader + std::string("\n");
-  EXPECT_EQ(errorOf(read, header + "0.1,1,2,3,4\n\n"), "");
-  EXPECT_EQ(errorOf(read, "time,a,b,c,d\n0,1,2,3,4\n"),
+  EXPECT_EQ(formatErrorOf(read, header + "0.1,1,2,3,4\n\n"), "");
+  EXPECT_EQ(formatErrorOf(read, "time,a,b,c,d\n0,1,2,3,4\n"),
             std::string("bad.file:1: missing or wrong header: expected '") +
                 armcap::daemon::kAnglesCsvHeader + "'");
-  EXPECT_EQ(errorOf(read, ""), "bad.file: empty file: expected the angles.csv header");
-  EXPECT_EQ(errorOf(read, header + "0.1,1,2,3,4\n0.2,1,2\n"),
+  EXPECT_EQ(formatErrorOf(read, ""), "bad.file: empty file: expected the angles.csv header");
+  EXPECT_EQ(formatErrorOf(read, header + "0.1,1,2,3,4\n0.2,1,2\n"),
             "bad.file:3: row has 3 fields, expected 5: truncated line?");
-  EXPECT_EQ(errorOf(read, header + "0.1,1,2,three,4\n"),
+  EXPECT_EQ(formatErrorOf(read, header + "0.1,1,2,three,4\n"),
             "bad.file:2: column 'shoulder_rotation_deg': 'three' is not a number");
-  EXPECT_EQ(errorOf(read, header + "0.1,1,2,inf,4\n"),
+  EXPECT_EQ(formatErrorOf(read, header + "0.1,1,2,inf,4\n"),
             "bad.file:2: column 'shoulder_rotation_deg': 'inf' is not finite");
-  EXPECT_EQ(errorOf(read, header + ",1,2,3,4\n"),
+  EXPECT_EQ(formatErrorOf(read, header + ",1,2,3,4\n"),
             "bad.file:2: column 'time_s': empty or NaN where a number is required");
 }
 
@@ -146,16 +138,16 @@ TEST(Mot, RadiansAndWhitespaceSeparatedFilesAreRead) {
 TEST(Mot, MalformedFilesGiveOneClearError) {
   auto read = [](std::istream& in, const std::string& name) { readMot(in, name); };
   const std::string head = "m\nversion=1\ninDegrees=yes\nendheader\ntime\ta\tb\n";
-  EXPECT_EQ(errorOf(read, head + "0\t1\t2\n"), "");
-  EXPECT_EQ(errorOf(read, "m\nversion=1\ntime\ta\n0\t1\n"),
+  EXPECT_EQ(formatErrorOf(read, head + "0\t1\t2\n"), "");
+  EXPECT_EQ(formatErrorOf(read, "m\nversion=1\ntime\ta\n0\t1\n"),
             "bad.file:4: missing 'endheader': not an OpenSim motion file");
-  EXPECT_EQ(errorOf(read, head + "0\t1\n"),
+  EXPECT_EQ(formatErrorOf(read, head + "0\t1\n"),
             "bad.file:6: row has 2 fields for 3 columns: truncated line?");
-  EXPECT_EQ(errorOf(read, head + "0\t1\t2\n0.01\t1\t2,5\n"),
+  EXPECT_EQ(formatErrorOf(read, head + "0\t1\t2\n0.01\t1\t2,5\n"),
             "bad.file:7: column 'b': '2,5' is not a number");
-  EXPECT_EQ(errorOf(read, "m\nendheader\nangle\ta\n"),
+  EXPECT_EQ(formatErrorOf(read, "m\nendheader\nangle\ta\n"),
             "bad.file:3: the first column label must be 'time'");
-  EXPECT_EQ(errorOf(read, "m\ninDegrees=maybe\nendheader\n"),
+  EXPECT_EQ(formatErrorOf(read, "m\ninDegrees=maybe\nendheader\n"),
             "bad.file:2: inDegrees must be yes or no");
   MotTable partial;
   partial.columns = {"time", "arm_flex_r", "arm_add_r"};

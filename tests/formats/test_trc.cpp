@@ -8,6 +8,8 @@
 #include <sstream>
 #include <string>
 
+#include "format_test_support.h"
+
 namespace {
 
 using armcap::algo::isMissing;
@@ -19,19 +21,8 @@ using armcap::daemon::readTrc;
 using armcap::daemon::readViconCsv;
 using armcap::daemon::writeTrc;
 
-const std::string kDataDir = ARMCAP_TEST_DATA_DIR "/pyomeca-upperlimb-vicon";
-
-// Runs `read` on `text` and returns the FormatError message ("" if it did not throw).
-template <typename Reader>
-std::string errorOf(Reader read, const std::string& text) {
-  std::istringstream in(text);
-  try {
-    read(in, "bad.file");
-  } catch (const FormatError& e) {
-    return e.what();
-  }
-  return "";
-}
+using armcap::test::formatErrorOf;
+const std::string& kDataDir = armcap::test::kPyomecaDir;
 
 const char* kSmallTrc =
     "PathFileType\t4\t(X/Y/Z)\tsmall.trc\n"
@@ -114,28 +105,29 @@ TEST(Trc, RoundTripKeepsValuesAndMissingSamples) {
 TEST(Trc, MalformedFilesGiveOneClearError) {
   auto read = [](std::istream& in, const std::string& name) { readTrc(in, name); };
   const std::string good = kSmallTrc;
-  EXPECT_EQ(errorOf(read, good + "1\t0\t1\t2\t3\t4\t5\t6\n"), "");
+  EXPECT_EQ(formatErrorOf(read, good + "1\t0\t1\t2\t3\t4\t5\t6\n"), "");
 
-  EXPECT_EQ(errorOf(read, "Frame#\tTime\n"),
+  EXPECT_EQ(formatErrorOf(read, "Frame#\tTime\n"),
             "bad.file:1: not a TRC file: the first line must start with 'PathFileType'");
-  EXPECT_EQ(errorOf(read, ""),
+  EXPECT_EQ(formatErrorOf(read, ""),
             "bad.file: not a TRC file: the first line must start with 'PathFileType'");
-  EXPECT_EQ(errorOf(read, good + "1\t0\t1\t2\t3\t4\n"),
+  EXPECT_EQ(formatErrorOf(read, good + "1\t0\t1\t2\t3\t4\n"),
             "bad.file:7: row has 6 fields, expected 8 (2 + 3 x 2 markers): truncated line?");
-  EXPECT_EQ(errorOf(read, good + "1\t0\t1\t2\t3\t4\t5\t6\n2\t0.03\t1\tabc\t3\t4\t5\t6\n"),
+  EXPECT_EQ(formatErrorOf(read, good + "1\t0\t1\t2\t3\t4\t5\t6\n2\t0.03\t1\tabc\t3\t4\t5\t6\n"),
             "bad.file:8: marker 'shoulder' Y: 'abc' is not a number");
-  EXPECT_EQ(errorOf(read, good + "1\t\t1\t2\t3\t4\t5\t6\n"),
+  EXPECT_EQ(formatErrorOf(read, good + "1\t\t1\t2\t3\t4\t5\t6\n"),
             "bad.file:7: column 'Time': empty or NaN where a number is required");
-  EXPECT_EQ(errorOf(read, good + "1\t0\t1\t2\t3\t4\t5\t6\t7\n"),
+  EXPECT_EQ(formatErrorOf(read, good + "1\t0\t1\t2\t3\t4\t5\t6\t7\n"),
             "bad.file:7: field 9 is beyond the last marker's Z");
-  EXPECT_EQ(errorOf(read, "PathFileType\t4\n"),
+  EXPECT_EQ(formatErrorOf(read, "PathFileType\t4\n"),
             "bad.file:1: truncated TRC header: no DataRate/NumFrames line");
   std::string inches = good;
   inches.replace(inches.find("\tmm\t"), 4, "\tin\t");
-  EXPECT_EQ(errorOf(read, inches), "bad.file:3: unknown length unit 'in' (expected mm, cm or m)");
+  EXPECT_EQ(formatErrorOf(read, inches),
+            "bad.file:3: unknown length unit 'in' (expected mm, cm or m)");
   std::string threeMarkers = good;
   threeMarkers.replace(threeMarkers.find("\t2\t2\tmm"), 7, "\t2\t3\tmm");
-  EXPECT_EQ(errorOf(read, threeMarkers),
+  EXPECT_EQ(formatErrorOf(read, threeMarkers),
             "bad.file:4: header says 3 markers but the names line has 2");
   EXPECT_THROW(readTrc("/nonexistent/markers.trc"), FormatError);
 }
@@ -175,14 +167,15 @@ TEST(ViconCsv, MalformedFilesGiveOneClearError) {
   const std::string head =
       "Trajectories\r\n100\r\n,,S:a,,,S:b,,\r\nFrame,Sub Frame,X,Y,Z,X,Y,Z\r\n"
       ",,mm,mm,mm,mm,mm,mm\r\n";
-  EXPECT_EQ(errorOf(read, head + "1,0,1,2,3,4,5,6\r\n"), "");
-  EXPECT_EQ(errorOf(read, "Devices\n1000\n"),
+  EXPECT_EQ(formatErrorOf(read, head + "1,0,1,2,3,4,5,6\r\n"), "");
+  EXPECT_EQ(formatErrorOf(read, "Devices\n1000\n"),
             "bad.file:2: no 'Trajectories' section: not a Vicon Nexus CSV export");
-  EXPECT_EQ(errorOf(read, head + "1,0,1,2,3,4,5\r\n"),
+  EXPECT_EQ(formatErrorOf(read, head + "1,0,1,2,3,4,5\r\n"),
             "bad.file:6: row has 7 fields, expected 8 (2 + 3 x 2 markers): truncated line?");
-  EXPECT_EQ(errorOf(read, head + "1,0,1,2,3,4,5,x6\r\n"),
+  EXPECT_EQ(formatErrorOf(read, head + "1,0,1,2,3,4,5,x6\r\n"),
             "bad.file:6: marker 'S:b' Z: 'x6' is not a number");
-  EXPECT_EQ(errorOf(read, "Trajectories\nfast\n"), "bad.file:2: rate: 'fast' is not a number");
+  EXPECT_EQ(formatErrorOf(read, "Trajectories\nfast\n"),
+            "bad.file:2: rate: 'fast' is not a number");
   std::istringstream blankEnds(head + "1,0,1,2,3,4,5,6\r\n,,,\r\nModel Outputs\r\n");
   EXPECT_EQ(readViconCsv(blankEnds, "x.csv").frameCount(), 1u);  // the block ends at a blank
 }

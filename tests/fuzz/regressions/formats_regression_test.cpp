@@ -7,9 +7,12 @@
 #include <sstream>
 #include <string>
 
+#include "../../formats/format_test_support.h"
+
 namespace {
 
 using namespace armcap::daemon;
+using armcap::test::formatErrorOf;
 
 // fuzz_angles_csv, corpus/angles_csv/crash-appendFixed-stack-overflow: readAnglesCsv accepts
 // 3.99e76; writing it back, appendFixed() copied snprintf's full length (81 characters) out
@@ -81,6 +84,50 @@ TEST(FormatsRegression, TrcWriterRefusesNamesThatWouldShiftColumns) {
   const MarkerTable back = readTrc(again, "tab.trc");
   ASSERT_EQ(back.names.size(), 2u);
   EXPECT_NEAR(back.positions_m[1][0].x, 0.004, 1e-12);  // elbow X = 4 mm
+}
+
+// fuzz_trc and fuzz_vicon_csv, corpus/{trc,vicon_csv}/crash-empty-name-slot: the names row
+// "a, , c" (marker 2's name slot empty) was read as the two markers a and c, and c was given
+// marker 2's columns 6-8 (and, in a Vicon CSV, marker 2's unit): silently wrong positions,
+// or "field 9 is beyond the last marker's Z" for a row that was fine. Now it is an error
+// naming the line and column, and so is a name outside a marker's first column.
+TEST(FormatsRegression, TrcEmptyMarkerNameSlotIsAnErrorAtItsColumn) {
+  auto read = [](std::istream& in, const std::string& name) { readTrc(in, name); };
+  const std::string head =
+      "PathFileType\t4\t(X/Y/Z)\tm.trc\n"
+      "DataRate\tCameraRate\tNumFrames\tNumMarkers\tUnits\n30\t30\t1\t2\tmm\n";
+  const std::string axes = "\t\tX1\tY1\tZ1\tX2\tY2\tZ2\tX3\tY3\tZ3\n\n";
+  EXPECT_EQ(formatErrorOf(read, head + "Frame#\tTime\ta\t\t\t\t\t\tc\t\t\n" + axes +
+                                    "1\t0\t1\t2\t3\t4\t5\t6\n"),
+            "bad.file:4: marker 2 (column 6) has no name but 'c' (column 9) follows it: "
+            "name it, or delete its three columns from every row");
+  EXPECT_EQ(formatErrorOf(
+                read, head + "Frame#\tTime\ta\tc\t\t\t\t\n" + axes + "1\t0\t1\t2\t3\t4\t5\t6\n"),
+            "bad.file:4: marker name 'c' is in column 4, not in a marker's first column "
+            "(3, 6, 9, ...): the names row is shifted");
+  // Empty slots after the last name are padding (spreadsheets write trailing tabs): fine.
+  std::istringstream padded(head + "Frame#\tTime\ta\t\t\tc\t\t\t\t\t\t\t\n" + axes +
+                            "1\t0\t1\t2\t3\t4\t5\t6\n");
+  const MarkerTable t = readTrc(padded, "padded.trc");
+  ASSERT_EQ(t.names.size(), 2u);
+  EXPECT_EQ(t.names[1], "c");
+  EXPECT_NEAR(t.positions_m[1][0].x, 0.004, 1e-15);  // c's X is column 6: 4 mm
+}
+
+TEST(FormatsRegression, ViconEmptyMarkerNameSlotIsAnErrorAtItsColumn) {
+  auto read = [](std::istream& in, const std::string& name) { readViconCsv(in, name); };
+  const std::string tail =
+      "Frame,Sub Frame,X,Y,Z,X,Y,Z,X,Y,Z\r\n,,mm,mm,mm,m,m,m,mm,mm,mm\r\n"
+      "1,0,1,2,3,4,5,6,7,8,9\r\n";
+  EXPECT_EQ(formatErrorOf(read, "Trajectories\r\n100\r\n,,S:a,,,,,,S:c,,\r\n" + tail),
+            "bad.file:3: marker 2 (column 6) has no name but 'S:c' (column 9) follows it: "
+            "name it, or delete its three columns from every row");
+  // Named, the same file gives c its own columns and unit (7 mm, not marker 2's 4 m).
+  std::istringstream named("Trajectories\r\n100\r\n,,S:a,,,S:b,,,S:c,,\r\n" + tail);
+  const MarkerTable t = readViconCsv(named, "named.csv");
+  ASSERT_EQ(t.names.size(), 3u);
+  EXPECT_NEAR(t.positions_m[2][0].x, 0.007, 1e-15);
+  EXPECT_NEAR(t.positions_m[1][0].x, 4.0, 1e-15);
 }
 
 }  // namespace

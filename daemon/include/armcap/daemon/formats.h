@@ -57,7 +57,9 @@ struct MarkerTable {
 };
 
 /// Reads an OpenSim TRC file (PathFileType 4; tab- or comma-separated, mm/cm/m).
-/// A marker with any empty coordinate in a row is missing in that frame.
+/// A marker with any empty coordinate in a row is missing in that frame. Marker m's name is
+/// in column 3m+3 of the names row (as in its data rows): an empty name slot before a named
+/// marker, or a name in another column, is a FormatError naming the column (both readers).
 MarkerTable readTrc(const std::string& path);
 MarkerTable readTrc(std::istream& in, const std::string& sourceName);
 
