@@ -74,6 +74,29 @@ cv::Ptr<cv::aruco::Dictionary> makeDictionary(const MarkerDictionary& d) {
   return dictionary;
 }
 
+/// Calls f(ours, theirs) for every DetectorParams field and its cv::aruco::DetectorParameters
+/// twin (cornerRefinement, an enum on our side, is mapped by hand): the one list that both
+/// directions, DetectorParams -> OpenCV and OpenCV's defaults -> DetectorParams, go through.
+template <typename Ours, typename Theirs, typename F>
+void forEachParameter(Ours& p, Theirs& opencv, F&& f) {
+  f(p.adaptiveThreshWinSizeMin_px, opencv.adaptiveThreshWinSizeMin);
+  f(p.adaptiveThreshWinSizeMax_px, opencv.adaptiveThreshWinSizeMax);
+  f(p.adaptiveThreshWinSizeStep_px, opencv.adaptiveThreshWinSizeStep);
+  f(p.adaptiveThreshConstant, opencv.adaptiveThreshConstant);
+  f(p.minMarkerPerimeterRate, opencv.minMarkerPerimeterRate);
+  f(p.maxMarkerPerimeterRate, opencv.maxMarkerPerimeterRate);
+  f(p.polygonalApproxAccuracyRate, opencv.polygonalApproxAccuracyRate);
+  f(p.minDistanceToBorder_px, opencv.minDistanceToBorder);
+  f(p.cornerRefinementWinSize_px, opencv.cornerRefinementWinSize);
+  f(p.cornerRefinementMaxIterations, opencv.cornerRefinementMaxIterations);
+  f(p.cornerRefinementMinAccuracy_px, opencv.cornerRefinementMinAccuracy);
+  f(p.perspectiveRemovePixelPerCell, opencv.perspectiveRemovePixelPerCell);
+  f(p.perspectiveRemoveIgnoredMarginPerCell, opencv.perspectiveRemoveIgnoredMarginPerCell);
+  f(p.maxErroneousBitsInBorderRate, opencv.maxErroneousBitsInBorderRate);
+  f(p.errorCorrectionRate, opencv.errorCorrectionRate);
+  f(p.minOtsuStdDev, opencv.minOtsuStdDev);
+}
+
 cv::Ptr<cv::aruco::DetectorParameters> makeParameters(const DetectorParams& p) {
   if (p.adaptiveThreshWinSizeMin_px < 3 ||
       p.adaptiveThreshWinSizeMax_px < p.adaptiveThreshWinSizeMin_px ||
@@ -86,14 +109,7 @@ cv::Ptr<cv::aruco::DetectorParameters> makeParameters(const DetectorParams& p) {
   if (p.perspectiveRemovePixelPerCell < 1)
     throw std::invalid_argument("detector: perspectiveRemovePixelPerCell must be >= 1");
   auto params = cv::aruco::DetectorParameters::create();
-  params->adaptiveThreshWinSizeMin = p.adaptiveThreshWinSizeMin_px;
-  params->adaptiveThreshWinSizeMax = p.adaptiveThreshWinSizeMax_px;
-  params->adaptiveThreshWinSizeStep = p.adaptiveThreshWinSizeStep_px;
-  params->adaptiveThreshConstant = p.adaptiveThreshConstant;
-  params->minMarkerPerimeterRate = p.minMarkerPerimeterRate;
-  params->maxMarkerPerimeterRate = p.maxMarkerPerimeterRate;
-  params->polygonalApproxAccuracyRate = p.polygonalApproxAccuracyRate;
-  params->minDistanceToBorder = p.minDistanceToBorder_px;
+  forEachParameter(p, *params, [](const auto& ours, auto& theirs) { theirs = ours; });
   switch (p.cornerRefinement) {
     case CornerRefinement::None:
       params->cornerRefinementMethod = cv::aruco::CORNER_REFINE_NONE;
@@ -105,14 +121,6 @@ cv::Ptr<cv::aruco::DetectorParameters> makeParameters(const DetectorParams& p) {
       params->cornerRefinementMethod = cv::aruco::CORNER_REFINE_CONTOUR;
       break;
   }
-  params->cornerRefinementWinSize = p.cornerRefinementWinSize_px;
-  params->cornerRefinementMaxIterations = p.cornerRefinementMaxIterations;
-  params->cornerRefinementMinAccuracy = p.cornerRefinementMinAccuracy_px;
-  params->perspectiveRemovePixelPerCell = p.perspectiveRemovePixelPerCell;
-  params->perspectiveRemoveIgnoredMarginPerCell = p.perspectiveRemoveIgnoredMarginPerCell;
-  params->maxErroneousBitsInBorderRate = p.maxErroneousBitsInBorderRate;
-  params->errorCorrectionRate = p.errorCorrectionRate;
-  params->minOtsuStdDev = p.minOtsuStdDev;
   return params;
 }
 
@@ -220,23 +228,8 @@ std::vector<uint8_t> drawMarkerImage(const MarkerDictionary& dictionary, int id,
 DetectorParams opencvDefaultDetectorParams() {
   const auto cvDefaults = cv::aruco::DetectorParameters::create();
   DetectorParams p;
-  p.adaptiveThreshWinSizeMin_px = cvDefaults->adaptiveThreshWinSizeMin;
-  p.adaptiveThreshWinSizeMax_px = cvDefaults->adaptiveThreshWinSizeMax;
-  p.adaptiveThreshWinSizeStep_px = cvDefaults->adaptiveThreshWinSizeStep;
-  p.adaptiveThreshConstant = cvDefaults->adaptiveThreshConstant;
-  p.minMarkerPerimeterRate = cvDefaults->minMarkerPerimeterRate;
-  p.maxMarkerPerimeterRate = cvDefaults->maxMarkerPerimeterRate;
-  p.polygonalApproxAccuracyRate = cvDefaults->polygonalApproxAccuracyRate;
-  p.minDistanceToBorder_px = cvDefaults->minDistanceToBorder;
-  p.cornerRefinement = CornerRefinement::None;
-  p.cornerRefinementWinSize_px = cvDefaults->cornerRefinementWinSize;
-  p.cornerRefinementMaxIterations = cvDefaults->cornerRefinementMaxIterations;
-  p.cornerRefinementMinAccuracy_px = cvDefaults->cornerRefinementMinAccuracy;
-  p.perspectiveRemovePixelPerCell = cvDefaults->perspectiveRemovePixelPerCell;
-  p.perspectiveRemoveIgnoredMarginPerCell = cvDefaults->perspectiveRemoveIgnoredMarginPerCell;
-  p.maxErroneousBitsInBorderRate = cvDefaults->maxErroneousBitsInBorderRate;
-  p.errorCorrectionRate = cvDefaults->errorCorrectionRate;
-  p.minOtsuStdDev = cvDefaults->minOtsuStdDev;
+  forEachParameter(p, *cvDefaults, [](auto& ours, const auto& theirs) { ours = theirs; });
+  p.cornerRefinement = CornerRefinement::None;  // OpenCV's default, CORNER_REFINE_NONE
   return p;
 }
 

@@ -124,6 +124,29 @@ TEST(TrackerSynthetic, KltBridgesFramesBetweenSparseReanchoring) {
   EXPECT_LT(percentile(s.centreError_px, 0.95), 1.0);
 }
 
+TEST(TrackerSynthetic, OpenCvDefaultParamsAreOpenCv46sDocumentedDefaults) {
+  // Each field of DetectorParams travels through one mapping (aruco_detector.cpp); a field
+  // paired with the wrong OpenCV member shows here as a wrong default.
+  const algo::DetectorParams p = algo::opencvDefaultDetectorParams();
+  EXPECT_EQ(p.adaptiveThreshWinSizeMin_px, 3);
+  EXPECT_EQ(p.adaptiveThreshWinSizeMax_px, 23);
+  EXPECT_EQ(p.adaptiveThreshWinSizeStep_px, 10);
+  EXPECT_DOUBLE_EQ(p.adaptiveThreshConstant, 7.0);
+  EXPECT_DOUBLE_EQ(p.minMarkerPerimeterRate, 0.03);
+  EXPECT_DOUBLE_EQ(p.maxMarkerPerimeterRate, 4.0);
+  EXPECT_DOUBLE_EQ(p.polygonalApproxAccuracyRate, 0.03);
+  EXPECT_EQ(p.minDistanceToBorder_px, 3);
+  EXPECT_EQ(p.cornerRefinement, algo::CornerRefinement::None);
+  EXPECT_EQ(p.cornerRefinementWinSize_px, 5);
+  EXPECT_EQ(p.cornerRefinementMaxIterations, 30);
+  EXPECT_DOUBLE_EQ(p.cornerRefinementMinAccuracy_px, 0.1);
+  EXPECT_EQ(p.perspectiveRemovePixelPerCell, 4);
+  EXPECT_DOUBLE_EQ(p.perspectiveRemoveIgnoredMarginPerCell, 0.13);
+  EXPECT_DOUBLE_EQ(p.maxErroneousBitsInBorderRate, 0.35);
+  EXPECT_DOUBLE_EQ(p.errorCorrectionRate, 0.6);
+  EXPECT_DOUBLE_EQ(p.minOtsuStdDev, 5.0);
+}
+
 TEST(TrackerSynthetic, OpenCvDefaultsMissSmallMarkersThatTunedParametersFind) {
   // The problem the tuned DetectorParams solve: whole-frame detection with OpenCV defaults on
   // 15-22 px tilted markers, every frame, against the tuned defaults.
