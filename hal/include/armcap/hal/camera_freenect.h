@@ -5,29 +5,25 @@
 #pragma once
 
 #include <armcap/hal/camera.h>
+#include <armcap/hal/camera_usb.h>
 
 #include <memory>
-#include <optional>
 #include <string>
 #include <vector>
 
 namespace armcap::hal {
 
 /// Configuration of CameraFreenect. Every field has the default the appliance uses.
-struct CameraFreenectConfig {
+/// UsbCameraSettings: serial wins over deviceIndex; intrinsicsOverride defaults to the
+/// Kinect's nominal 525 px focal length at 640x480.
+struct CameraFreenectConfig : UsbCameraSettings {
   int deviceIndex = 0;  ///< which Kinect when several are plugged in (libfreenect's order)
-  std::string serial;   ///< or pick by camera serial number (wins over deviceIndex)
   /// libfreenect registers depth to colour (FREENECT_DEPTH_REGISTERED) only at 640x480,
   /// 30 Hz; anything else is refused with that explanation.
   int width = 640;
   int height = 480;
   int fps = 30;
-  /// Colour intrinsics; default the Kinect's nominal 525 px focal length at 640x480.
-  std::optional<Intrinsics> intrinsicsOverride;
-  double maxPairGap_s = 0.02;   ///< colour/depth pairing window, seconds (recording.md)
   double silenceLimit_s = 2.0;  ///< streaming without a frame this long is DeviceLost
-  /// Where the udev rule ships, named in the permission-denied message.
-  std::string udevRulePath = "deploy/udev/60-armcap-camera.rules";
 };
 
 /// A Kinect libfreenect sees, without opening it.

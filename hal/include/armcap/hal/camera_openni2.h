@@ -5,9 +5,9 @@
 #pragma once
 
 #include <armcap/hal/camera.h>
+#include <armcap/hal/camera_usb.h>
 
 #include <memory>
-#include <optional>
 #include <string>
 #include <vector>
 
@@ -21,30 +21,23 @@ struct OpenNI2Mode {
 };
 
 /// Configuration of CameraOpenNI2. Every field has the default the appliance uses.
-struct CameraOpenNI2Config {
+/// UsbCameraSettings: serial picks among several devices (each is opened briefly to read
+/// it) and is ignored when uri names a file; without intrinsicsOverride the intrinsics come
+/// from the device's field of view, fx = width / (2 tan(hfov / 2)), fy likewise with vfov,
+/// principal point at the centre.
+struct CameraOpenNI2Config : UsbCameraSettings {
   /// Which device: empty = the first one OpenNI2 lists; otherwise a device URI as listed by
   /// listOpenNI2Devices() (e.g. "1d27/0601@2/5"), or a path to an .oni file (played back
   /// frame by frame), or "file://PATH".
   std::string uri;
-  /// Serial number to pick among several devices (each is opened briefly to read it);
-  /// ignored when empty or when uri names a file.
-  std::string serial;
   OpenNI2Mode colorMode{640, 480, 30};  ///< RGB888; validated against the device's list
   OpenNI2Mode depthMode{640, 480, 30};  ///< DEPTH_1_MM; validated against the device's list
   bool registerDepthToColor = true;     ///< IMAGE_REGISTRATION_DEPTH_TO_COLOR (recording.md)
   bool syncColorDepth = true;           ///< OpenNI2 frame sync between the two streams
   bool mirror = false;                  ///< devices start mirrored; the pipeline wants the truth
-  /// Colour intrinsics; when empty they come from the device's field of view,
-  /// fx = width / (2 tan(hfov / 2)), fy likewise with vfov, principal point at the centre.
-  std::optional<Intrinsics> intrinsicsOverride;
-  /// A colour frame is paired with the depth frame nearest in time within this gap, seconds
-  /// (recording.md's max_pair_gap_s); otherwise it is delivered without depth.
-  double maxPairGap_s = 0.02;
   /// How long read() waits for the depth of a colour frame that came first, seconds (a
   /// read may overrun its timeout by this much); then the colour goes out without depth.
   double depthWait_s = 0.1;
-  /// Where the udev rule ships, named in the permission-denied message.
-  std::string udevRulePath = "deploy/udev/60-armcap-camera.rules";
   /// USB device tree, to tell "permission denied" from other open failures (tests override).
   std::string usbSysfsRoot = "/sys/bus/usb/devices";
   std::string usbDevRoot = "/dev/bus/usb";
