@@ -3,9 +3,11 @@
 
 #include "sim_internal.h"
 
+#include <algorithm>
 #include <cerrno>
 #include <chrono>
 #include <cmath>
+#include <cstdlib>
 #include <cstring>
 #include <sstream>
 #include <thread>
@@ -38,11 +40,77 @@ struct CameraSim::Impl {
   double stallUntil_host_s = 0;
   double pendingSkip_s = 0;     // stall seconds still to leave as a gap in the device clock
   double hangUntil_host_s = 0;  // "hang S": read() blocks past its timeout (a wedged driver)
+  long badSizeLeft = 0;         // "badsize N": frames still to deliver with a wrong size
+  uint64_t badSizeCount = 0;    // bad-size frames delivered so far: picks the next kind
+  long garbageLeft = 0;         // "garbage N": frames still to deliver with noise for depth
+  bool garbageSaturated = false;
+  uint64_t garbageCount = 0;  // garbage frames so far: seeds the noise
   Status lastError;
 
   void pollControl();
   void handleCommand(const std::string& line);
+  void spoil(Frame& frame);
 };
+
+namespace {
+
+// A frame count of a control command: a whole number in [1, 10^7] (about 4 days at 30 Hz).
+bool parseFrameCount(std::istringstream& words, long& count) {
+  std::string text;
+  if (!(words >> text)) return false;
+  char* end = nullptr;
+  errno = 0;
+  const long n = std::strtol(text.c_str(), &end, 10);
+  if (errno != 0 || end == text.c_str() || *end != '\0' || n < 1 || n > 10000000) return false;
+  count = n;
+  return true;
+}
+
+// Every other pixel of every other row: the same picture at half the size.
+template <typename T>
+void halve(std::vector<T>& image, int width, int height, int channels) {
+  if (image.empty()) return;  // a colour frame without depth stays without
+  const int w = width / 2, h = height / 2;
+  std::vector<T> out(static_cast<size_t>(w) * h * channels);
+  for (int v = 0; v < h; ++v)
+    for (int u = 0; u < w; ++u)
+      for (int c = 0; c < channels; ++c)
+        out[(static_cast<size_t>(v) * w + u) * channels + c] =
+            image[(static_cast<size_t>(2 * v) * width + 2 * u) * channels + c];
+  image = std::move(out);
+}
+
+}  // namespace
+
+// Applies a pending badsize or garbage command to a rendered frame (see camera_sim.h).
+void CameraSim::Impl::spoil(Frame& frame) {
+  if (badSizeLeft > 0) {
+    --badSizeLeft;
+    switch (badSizeCount++ % 3) {
+      case 0:  // the whole frame at half the size: consistent, but not the intrinsics
+        halve(frame.colorBgr, frame.width, frame.height, 3);
+        halve(frame.depth, frame.width, frame.height, 1);
+        frame.width /= 2;
+        frame.height /= 2;
+        break;
+      case 1:  // depth at half the size of colour
+        halve(frame.depth, frame.width, frame.height, 1);
+        break;
+      default:  // colour one row short of what width x height says
+        frame.colorBgr.resize(frame.colorBgr.size() - 3 * static_cast<size_t>(frame.width));
+        break;
+    }
+  }
+  if (garbageLeft > 0) {
+    --garbageLeft;
+    if (garbageSaturated) {
+      std::fill(frame.depth.begin(), frame.depth.end(), uint16_t{0xFFFF});
+    } else {
+      simdetail::FastRandom random(simdetail::mix64(settings.seed) ^ ++garbageCount);
+      for (uint16_t& d : frame.depth) d = static_cast<uint16_t>(1 + random.next() % 0xFFFF);
+    }
+  }
+}
 
 void CameraSim::Impl::pollControl() {
   if (settings.controlFifo.empty()) return;
@@ -99,6 +167,27 @@ void CameraSim::Impl::handleCommand(const std::string& line) {
       hangUntil_host_s = monotonicNow_s() + seconds;
     else
       lastError = {ErrorCode::InvalidArgument, "control FIFO: 'hang' needs seconds > 0: " + line};
+  } else if (command == "badsize") {
+    long frames = 0;
+    if (parseFrameCount(words, frames))
+      badSizeLeft = frames;
+    else
+      lastError = {ErrorCode::InvalidArgument,
+                   "control FIFO: 'badsize' needs a frame count 1..10000000: " + line};
+  } else if (command == "garbage") {
+    long frames = 0;
+    std::string kind = "random";
+    const bool counted = parseFrameCount(words, frames);
+    words >> kind;
+    if (counted && (kind == "random" || kind == "saturated")) {
+      garbageLeft = frames;
+      garbageSaturated = kind == "saturated";
+    } else {
+      lastError = {ErrorCode::InvalidArgument,
+                   "control FIFO: 'garbage' needs a frame count 1..10000000 and optionally "
+                   "random or saturated: " +
+                       line};
+    }
   } else {
     lastError = {ErrorCode::InvalidArgument, "control FIFO: unknown command '" + line + "'"};
   }
@@ -212,6 +301,7 @@ ReadStatus CameraSim::read(Frame& frame, int timeout_ms) {
   if (m.settings.loop && sceneDuration_s > 0)
     sceneTime_s = std::fmod(deviceTime_s, sceneDuration_s);
   m.renderer->render(*m.settings.scene, m.rendered++, sceneTime_s, frame);
+  m.spoil(frame);
   frame.number = m.delivered++;
   frame.deviceTime_s = deviceTime_s;
   frame.hostMonotonic_s = monotonicNow_s();

@@ -3,6 +3,7 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
@@ -189,6 +190,106 @@ TEST_F(ControlFifo, StallDelaysFramesAndLeavesAGapInTheDeviceClock) {
   send("dance");  // unknown commands change nothing but are reported
   EXPECT_EQ(camera.read(f, 100), ReadStatus::Frame);
   EXPECT_NE(camera.lastError().message().find("unknown command 'dance'"), std::string::npos);
+}
+
+// A twin camera without commands renders the same bytes (same seed, same frame index), so
+// each spoiled frame can be compared with what it would have been.
+class SpoiledFrames : public ControlFifo {
+ protected:
+  void SetUp() override {
+    ControlFifo::SetUp();
+    CameraSimSettings s = settings();
+    s.effects = SimEffects::ideal();  // every frame has depth
+    plain_ = std::make_unique<CameraSim>(s);
+    s.controlFifo = path_;
+    spoiled_ = std::make_unique<CameraSim>(s);
+    ASSERT_TRUE(plain_->open() && plain_->start());
+    ASSERT_TRUE(spoiled_->open() && spoiled_->start());
+  }
+  // One frame from each camera.
+  void readBoth() {
+    ASSERT_EQ(plain_->read(reference_, 100), ReadStatus::Frame);
+    ASSERT_EQ(spoiled_->read(frame_, 100), ReadStatus::Frame);
+  }
+  std::unique_ptr<CameraSim> plain_, spoiled_;
+  Frame reference_, frame_;
+};
+
+TEST_F(SpoiledFrames, BadsizeGivesEachWrongSizeInTurnThenRightFrames) {
+  readBoth();
+  send("badsize 4");
+  readBoth();  // 1: everything at half size, every other pixel of every other row
+  EXPECT_EQ(frame_.width, 320);
+  EXPECT_EQ(frame_.height, 240);
+  ASSERT_EQ(frame_.colorBgr.size(), 320u * 240 * 3);
+  ASSERT_EQ(frame_.depth.size(), 320u * 240);
+  EXPECT_EQ(frame_.depth[100 * 320 + 50], reference_.depth[200 * 640 + 100]);
+  EXPECT_EQ(frame_.colorBgr[3 * (100 * 320 + 50) + 2],
+            reference_.colorBgr[3 * (200 * 640 + 100) + 2]);
+  readBoth();  // 2: depth at half the size of colour
+  EXPECT_EQ(frame_.width, 640);
+  EXPECT_EQ(frame_.colorBgr, reference_.colorBgr);
+  EXPECT_EQ(frame_.depth.size(), 320u * 240);
+  readBoth();  // 3: colour one row short
+  EXPECT_EQ(frame_.width, 640);
+  EXPECT_EQ(frame_.height, 480);
+  EXPECT_EQ(frame_.colorBgr.size(), 640u * 479 * 3);
+  EXPECT_EQ(frame_.depth, reference_.depth);
+  readBoth();  // 4: the turn starts again
+  EXPECT_EQ(frame_.width, 320);
+  readBoth();  // the count is used up: right frames, the numbering never skipped
+  EXPECT_EQ(frame_.width, 640);
+  EXPECT_EQ(frame_.colorBgr, reference_.colorBgr);
+  EXPECT_EQ(frame_.depth, reference_.depth);
+  EXPECT_EQ(frame_.number, 5u);
+  EXPECT_TRUE(spoiled_->lastError());
+}
+
+TEST_F(SpoiledFrames, GarbageIsRandomOrSaturatedDepthForNFrames) {
+  send("garbage 2");
+  for (int i = 0; i < 2; ++i) {
+    readBoth();
+    EXPECT_EQ(frame_.colorBgr, reference_.colorBgr);  // colour stays right
+    ASSERT_EQ(frame_.depth.size(), reference_.depth.size());
+    // Uniform in 1..65535: mean 32768 (sd of the mean of 307200 values about 34), no zeros,
+    // and neighbours unrelated: almost all differ by more than 10 %.
+    double sum = 0;
+    size_t zeros = 0, jumps = 0;
+    for (size_t p = 0; p < frame_.depth.size(); ++p) {
+      sum += frame_.depth[p];
+      zeros += frame_.depth[p] == 0;
+      if (p + 1 < frame_.depth.size() &&
+          std::abs(frame_.depth[p + 1] - frame_.depth[p]) > 0.1 * frame_.depth[p])
+        ++jumps;
+    }
+    EXPECT_NEAR(sum / frame_.depth.size(), 32768, 300);
+    EXPECT_EQ(zeros, 0u);
+    EXPECT_GT(jumps, frame_.depth.size() * 8 / 10);
+  }
+  Frame first = frame_;
+  readBoth();
+  EXPECT_EQ(frame_.depth, reference_.depth);  // 2 frames, then right depth again
+  send("garbage 1 saturated");
+  readBoth();
+  EXPECT_EQ(std::count(frame_.depth.begin(), frame_.depth.end(), 0xFFFF),
+            static_cast<std::ptrdiff_t>(frame_.depth.size()));
+  readBoth();
+  EXPECT_EQ(frame_.depth, reference_.depth);
+  EXPECT_NE(first.depth, reference_.depth);
+}
+
+TEST_F(SpoiledFrames, BadCountsAreRefusedAndChangeNothing) {
+  for (const char* line : {"badsize", "badsize 0", "badsize -3", "badsize 2x", "badsize 1e3",
+                           "badsize 10000001", "garbage", "garbage 3 pink", "garbage many"}) {
+    send(line);
+    readBoth();
+    EXPECT_EQ(spoiled_->lastError().code(), ErrorCode::InvalidArgument) << line;
+    EXPECT_NE(spoiled_->lastError().message().find(line), std::string::npos)
+        << spoiled_->lastError().message();
+    EXPECT_EQ(frame_.width, 640) << line;
+    EXPECT_EQ(frame_.colorBgr, reference_.colorBgr) << line;
+    EXPECT_EQ(frame_.depth, reference_.depth) << line;
+  }
 }
 
 TEST(CameraSim, RejectsMissingSceneAndBadIntrinsics) {

@@ -14,6 +14,14 @@
 //   stall S   no frames for S seconds (read() times out), then frames resume; the device
 //             clock keeps running, so the first frame after a stall shows the gap
 //   hang S    read() blocks for S seconds ignoring its timeout (a wedged driver call)
+//   badsize N the next N frames have a wrong size, in turn: the whole frame at half the
+//             intrinsics' width and height; depth at half the size of colour; colour one
+//             row short of width x height (what a confused driver or a mode switch gives)
+//   garbage N [random|saturated]
+//             the next N frames' depth is noise: uniform in 1..65535 (random, the default)
+//             or every pixel 0xFFFF (saturated); colour stays right
+// N is a whole number of delivered frames, 1..10000000; a new badsize or garbage replaces
+// the count left of the one before.
 // Unknown lines are ignored (lastError() names the last one). Commands take effect at the
 // next open() or read().
 #pragma once
