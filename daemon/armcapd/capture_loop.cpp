@@ -2,6 +2,7 @@
 #include <armcap/daemon/capture_loop.h>
 
 #include <armcap/daemon/event_loop.h>
+#include <armcap/daemon/marker_pipeline.h>
 #include <armcap/hal/recording.h>
 
 #include <time.h>
@@ -99,17 +100,28 @@ void CaptureLoop::applyRequests() {
 
 void CaptureLoop::lose(const std::string& reason) {
   if (camera_) camera_->close();
-  const bool wasStreaming = streaming_.exchange(false);
-  if (wasStreaming && callbacks_.cameraDown) callbacks_.cameraDown(reason);
+  streaming_ = false;
+  reportDown(reason);
   justLost_ = true;  // the reopen that fails right after says the same: not reported again
+}
+
+// Once per distinct reason: a camera that keeps failing the same way (a reopen that stalls
+// again, a device still missing) is one log line and one fault, not one every reconnect.
+void CaptureLoop::reportDown(const std::string& reason) {
+  if (everReported_ && !upReported_ && reason == lastDownReason_) return;
+  everReported_ = true;
+  upReported_ = false;
+  lastDownReason_ = reason;
+  if (callbacks_.cameraDown) callbacks_.cameraDown(reason);
 }
 
 void CaptureLoop::run() {
   hal::Frame frame;
   double nextAttempt_s = 0;
-  double lastFrame_s = 0;
-  std::string lastFailure;
-  bool everReported = false;
+  double lastUsable_s = 0;  // the last usable frame (or the open), for the stall timeout
+  double lastAny_s = 0;     // the last frame of any kind: tells a stall from bad frames
+  FrameFault lastBad = FrameFault::None;
+  bool opened = false;  // an open succeeded before: the next one is a reconnect
   uint64_t lastNumber = 0;
   bool haveNumber = false;
   std::string recordingDir;
@@ -144,41 +156,28 @@ void CaptureLoop::run() {
       }
       if (status) {
         streaming_ = true;
-        lastFrame_s = monotonicSeconds();
+        lastUsable_s = lastAny_s = monotonicSeconds();
+        lastBad = FrameFault::None;
         haveNumber = false;
-        if (everReported) {
+        if (opened) {
           std::lock_guard<std::mutex> lock(mutex_);
           ++stats_.reconnects;
         }
-        everReported = true;
-        lastFailure.clear();
+        opened = true;
         justLost_ = false;
-        if (callbacks_.cameraUp) callbacks_.cameraUp(camera_->info());
+        // cameraUp waits for the first usable frame (see CaptureCallbacks).
       } else if (justLost_) {
         justLost_ = false;
-        lastFailure = status.message();
-      } else if (status.message() != lastFailure || !everReported) {
-        // Report a missing camera once per distinct reason, not every retry.
-        lastFailure = status.message();
-        everReported = true;
-        if (callbacks_.cameraDown) callbacks_.cameraDown(lastFailure);
+        lastDownReason_ = status.message();
+      } else {
+        reportDown(status.message());
       }
       continue;
     }
 
     const hal::ReadStatus got = camera_->read(frame, settings_.readTimeout_ms);
     const double now = monotonicSeconds();
-    if (got == hal::ReadStatus::Timeout) {
-      if (now - lastFrame_s > settings_.stallTimeout_s) {
-        char reason[96];
-        std::snprintf(reason, sizeof reason, "camera stalled: no frame for %.1f s",
-                      now - lastFrame_s);
-        lose(reason);
-        nextAttempt_s = now;  // a stall may clear at once: try again right away
-      }
-      continue;
-    }
-    if (got != hal::ReadStatus::Frame) {
+    if (got != hal::ReadStatus::Frame && got != hal::ReadStatus::Timeout) {
       const std::string detail = camera_->lastError().message();
       lose(got == hal::ReadStatus::DeviceLost
                ? "camera lost" + (detail.empty() ? "" : ": " + detail)
@@ -187,50 +186,53 @@ void CaptureLoop::run() {
       nextAttempt_s = now + settings_.reconnectInterval_s;
       continue;
     }
-    lastFrame_s = now;
 
+    FrameCheck check;
     int64_t session = 0;
-    {
+    if (got == hal::ReadStatus::Frame) {
+      lastAny_s = now;
+      check = checkFrame(frame, camera_->info().intrinsics);
       std::lock_guard<std::mutex> lock(mutex_);
       ++stats_.framesRead;
+      if (check.fault == FrameFault::WrongSize) ++stats_.framesWrongSize;
+      if (check.fault == FrameFault::GarbageDepth) ++stats_.framesGarbageDepth;
       if (haveNumber && frame.number > lastNumber + 1)
         stats_.cameraNumberGaps += frame.number - lastNumber - 1;
       session = activeSession_;
+      lastNumber = frame.number;
+      haveNumber = true;
+      if (check.usable()) {
+        lastUsable_s = now;
+        lastBad = FrameFault::None;
+      } else {
+        lastBad = check.fault;
+      }
     }
-    lastNumber = frame.number;
-    haveNumber = true;
-    if (session == 0) continue;
 
-    // A session frame: track, lift, queue for SQLite (never waits for the database).
-    const double cpuStart = threadCpuSeconds();
-    if (!sampler_) {
-      sampler_ = makeSampler_(camera_->info());
-      if (callbacks_.sessionStarted) callbacks_.sessionStarted(session, sampler_->bodyFromCamera());
-      if (recording_ && !recordingDir.empty()) {
-        const hal::Status opened = recording_->writer.open(recordingDir, camera_->info());
-        recording_->failed = !opened;
-        if (!opened && callbacks_.recordingFailed)
-          callbacks_.recordingFailed(session, opened.message());
-      }
+    if (now - lastUsable_s > settings_.stallTimeout_s) {
+      // The configured timeout, not the measured gap, so that a camera failing the same way
+      // after each reconnect gives the same reason (reported once).
+      char reason[128];
+      if (now - lastAny_s > settings_.stallTimeout_s || lastBad == FrameFault::None)
+        std::snprintf(reason, sizeof reason, "camera stalled: no frame for %.1f s",
+                      settings_.stallTimeout_s);
+      else
+        std::snprintf(reason, sizeof reason, "camera frames unusable for %.1f s: %s",
+                      settings_.stallTimeout_s, frameFaultName(lastBad));
+      lose(reason);
+      nextAttempt_s = now;  // a stall may clear at once: try again right away
+      continue;
     }
-    SampleRow row = sampler_->sample(frame, *camera_);
-    const bool queued = writer_.push(session, row);
-    if (recording_ && !recording_->failed) {
-      const hal::Status written = recording_->writer.write(frame);
-      if (!written) {
-        recording_->failed = true;
-        if (callbacks_.recordingFailed) callbacks_.recordingFailed(session, written.message());
-      }
+    if (got != hal::ReadStatus::Frame) continue;
+    if (check.usable() && !upReported_) {
+      upReported_ = true;
+      everReported_ = true;
+      if (callbacks_.cameraUp) callbacks_.cameraUp(camera_->info());
     }
-    const double elapsed = monotonicSeconds() - now;
-    const double cpu = threadCpuSeconds() - cpuStart;
-    std::lock_guard<std::mutex> lock(mutex_);
-    ++stats_.sessionFrames;
-    ++activeSessionFrames_;
-    if (!queued) ++stats_.samplesRefused;
-    stats_.processTotal_s += elapsed;
-    stats_.cpuTotal_s += cpu;
-    if (elapsed > stats_.processMax_s) stats_.processMax_s = elapsed;
+    // A frame of the wrong size is dropped: the tracker would read outside its buffers.
+    // Noise for depth is sampled: the pipeline keeps the image positions, no 3D.
+    if (session == 0 || check.fault == FrameFault::WrongSize) continue;
+    sampleFrame(frame, session, recordingDir, now);
   }
   {
     std::lock_guard<std::mutex> lock(mutex_);
@@ -244,6 +246,41 @@ void CaptureLoop::run() {
   sampler_.reset();
   if (camera_) camera_->close();
   streaming_ = false;
+}
+
+// Capture thread: a session frame: track, lift, queue for SQLite (never waits for the
+// database).
+void CaptureLoop::sampleFrame(const hal::Frame& frame, int64_t session,
+                              const std::string& recordingDir, double now) {
+  const double cpuStart = threadCpuSeconds();
+  if (!sampler_) {
+    sampler_ = makeSampler_(camera_->info());
+    if (callbacks_.sessionStarted) callbacks_.sessionStarted(session, sampler_->bodyFromCamera());
+    if (recording_ && !recordingDir.empty()) {
+      const hal::Status opened = recording_->writer.open(recordingDir, camera_->info());
+      recording_->failed = !opened;
+      if (!opened && callbacks_.recordingFailed)
+        callbacks_.recordingFailed(session, opened.message());
+    }
+  }
+  SampleRow row = sampler_->sample(frame, *camera_);
+  const bool queued = writer_.push(session, row);
+  if (recording_ && !recording_->failed) {
+    const hal::Status written = recording_->writer.write(frame);
+    if (!written) {
+      recording_->failed = true;
+      if (callbacks_.recordingFailed) callbacks_.recordingFailed(session, written.message());
+    }
+  }
+  const double elapsed = monotonicSeconds() - now;
+  const double cpu = threadCpuSeconds() - cpuStart;
+  std::lock_guard<std::mutex> lock(mutex_);
+  ++stats_.sessionFrames;
+  ++activeSessionFrames_;
+  if (!queued) ++stats_.samplesRefused;
+  stats_.processTotal_s += elapsed;
+  stats_.cpuTotal_s += cpu;
+  if (elapsed > stats_.processMax_s) stats_.processMax_s = elapsed;
 }
 
 }  // namespace armcap::daemon

@@ -3,6 +3,8 @@
 
 #include <algorithm>
 #include <chrono>
+#include <cmath>
+#include <cstdint>
 #include <stdexcept>
 #include <string>
 
@@ -13,6 +15,79 @@ double secondsSince(std::chrono::steady_clock::time_point start) {
   return std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
 }
 }  // namespace
+
+const char* frameFaultName(FrameFault fault) {
+  switch (fault) {
+    case FrameFault::None:
+      return "usable";
+    case FrameFault::WrongSize:
+      return "size differs from the camera's intrinsics";
+    case FrameFault::GarbageDepth:
+      return "depth is noise";
+  }
+  return "?";
+}
+
+namespace {
+
+std::string sizeText(int width, int height) {
+  return std::to_string(width) + "x" + std::to_string(height);
+}
+
+// The noise test of checkFrame() on a depth image of the right size: the fraction of
+// implausible pixels, 0 when too few are measured to judge.
+double depthNoiseFraction(const hal::Frame& frame, const algo::DepthLiftParams& params) {
+  constexpr int kStep = 4;                   // every 4th pixel of every 4th row
+  constexpr std::size_t kMinMeasured = 100;  // fewer: too little depth to judge, not noise
+  const double factor = frame.depthFactor > 0 ? frame.depthFactor : 1000;
+  const double minUnits = params.minDepth_m * factor;
+  const double maxUnits = params.maxDepth_m * factor;
+  std::size_t measured = 0, implausible = 0;
+  for (int v = 0; v < frame.height; v += kStep) {
+    const uint16_t* row = frame.depth.data() + static_cast<std::size_t>(v) * frame.width;
+    for (int u = 0; u + 1 < frame.width; u += kStep) {
+      const double d = row[u];
+      if (d == 0) continue;
+      ++measured;
+      const double right = row[u + 1];
+      if (d < minUnits || d > maxUnits || (right != 0 && std::abs(right - d) > 0.1 * d))
+        ++implausible;
+    }
+  }
+  return measured >= kMinMeasured ? static_cast<double>(implausible) / measured : 0.0;
+}
+
+}  // namespace
+
+FrameCheck checkFrame(const hal::Frame& frame, const hal::Intrinsics& intrinsics,
+                      const algo::DepthLiftParams& depth) {
+  FrameCheck check;
+  const std::string name = "frame " + std::to_string(frame.number);
+  const std::size_t pixels = frame.width > 0 && frame.height > 0
+                                 ? static_cast<std::size_t>(frame.width) * frame.height
+                                 : 0;
+  if (frame.width != intrinsics.width || frame.height != intrinsics.height) {
+    check.fault = FrameFault::WrongSize;
+    check.detail = name + " is " + sizeText(frame.width, frame.height) + ", the camera says " +
+                   sizeText(intrinsics.width, intrinsics.height);
+  } else if (frame.colorBgr.size() != 3 * pixels) {
+    check.fault = FrameFault::WrongSize;
+    check.detail = name + ": colour image has " + std::to_string(frame.colorBgr.size()) +
+                   " bytes, " + sizeText(frame.width, frame.height) + " needs " +
+                   std::to_string(3 * pixels);
+  } else if (frame.hasDepth() && frame.depth.size() != pixels) {
+    check.fault = FrameFault::WrongSize;
+    check.detail = name + ": depth image has " + std::to_string(frame.depth.size()) + " pixels, " +
+                   sizeText(frame.width, frame.height) + " needs " + std::to_string(pixels);
+  } else if (frame.hasDepth()) {
+    check.depthNoiseFraction = depthNoiseFraction(frame, depth);
+    if (check.depthNoiseFraction > 0.5) {
+      check.fault = FrameFault::GarbageDepth;
+      check.detail = name + ": depth is noise (most pixels out of range or jumping)";
+    }
+  }
+  return check;
+}
 
 double MarkerStageSummary::measuredRate_Hz() const {
   if (frames < 2 || lastTime_s <= firstTime_s) return 0;
@@ -56,17 +131,13 @@ MarkerPipeline& MarkerPipeline::operator=(MarkerPipeline&&) noexcept = default;
 
 MarkerSample MarkerPipeline::process(const hal::Frame& frame) {
   State& st = *state_;
-  const hal::Intrinsics& k = st.camera.intrinsics;
-  if (frame.width != k.width || frame.height != k.height)
-    throw std::invalid_argument("frame " + std::to_string(frame.number) + " is " +
-                                std::to_string(frame.width) + "x" + std::to_string(frame.height) +
-                                ", the camera says " + std::to_string(k.width) + "x" +
-                                std::to_string(k.height));
-  const std::size_t pixels = static_cast<std::size_t>(frame.width) * frame.height;
-  if (frame.colorBgr.size() < 3 * pixels || (frame.hasDepth() && frame.depth.size() < pixels))
-    throw std::invalid_argument("frame " + std::to_string(frame.number) +
-                                ": image buffers are shorter than its size");
+  const FrameCheck check = checkFrame(frame, st.camera.intrinsics, st.settings.depth);
+  if (check.fault == FrameFault::WrongSize) throw std::invalid_argument(check.detail);
+  // Noise in the depth must not become a position metres away (the lifting's median
+  // fallback would take it): such a frame is tracked in the image only.
+  const bool useDepth = frame.hasDepth() && check.usable();
   MarkerStageSummary& sum = st.summary;
+  if (check.fault == FrameFault::GarbageDepth) ++sum.framesGarbageDepth;
   if (sum.frames > 0) {
     const double dt = frame.deviceTime_s - sum.lastTime_s;
     st.intervals_s.push_back(dt);
@@ -91,7 +162,7 @@ MarkerSample MarkerPipeline::process(const hal::Frame& frame) {
   const double depthFactor = frame.depthFactor > 0 ? frame.depthFactor : st.camera.depthFactor;
   const algo::DepthView depth{frame.width, frame.height, 2 * frame.width, frame.depth.data(),
                               depthFactor};
-  if (frame.hasDepth()) ++sum.framesWithDepth;
+  if (useDepth) ++sum.framesWithDepth;
   for (int i = 0; i < algo::kMarkerCount; ++i) {
     const algo::MarkerObservation& obs = tracked.markers[i];
     MarkerStageCounts& counts = sum.markers[i];
@@ -108,7 +179,7 @@ MarkerSample MarkerPipeline::process(const hal::Frame& frame) {
         continue;
     }
     sample.centre_px[i] = obs.centre;
-    if (frame.hasDepth()) {
+    if (useDepth) {
       const algo::LiftedMarker lifted =
           algo::liftMarker(depth, obs.corners, st.intrinsics, st.settings.depth);
       sample.camera_m[i] = lifted.camera_m;

@@ -3,6 +3,7 @@
 #pragma once
 
 #include <httplib.h>
+#include <nlohmann/json.hpp>
 
 #include <fcntl.h>
 #include <signal.h>
@@ -119,6 +120,28 @@ class ApiDaemon {
     const std::string token = bearer == "*" ? token_ : bearer;
     if (!token.empty()) cli->set_bearer_token_auth(token.c_str());
     return cli;
+  }
+
+  /// Polls GET /api/v1/status until the box is idle with its camera up (or timeout_s
+  /// passes): what a client must wait for before starting a session, since the API answers
+  /// before the camera has sent its first frame (armcapd starts in fault "camera not opened
+  /// yet"). camera.ok as well as state: a status served before the daemon's first status
+  /// refresh says "idle" with camera.ok false.
+  bool waitUntilIdle(double timeout_s = 30) const {
+    const auto cli = client();
+    const auto deadline =
+        std::chrono::steady_clock::now() + std::chrono::duration<double>(timeout_s);
+    while (std::chrono::steady_clock::now() < deadline) {
+      const auto res = cli->Get("/api/v1/status");
+      if (res && res->status == 200) {
+        const nlohmann::json status = nlohmann::json::parse(res->body, nullptr, false);
+        if (status.is_object() && status.value("state", "") == "idle" &&
+            status.contains("camera") && status["camera"].value("ok", false))
+          return true;
+      }
+      sleepFor(0.05);
+    }
+    return false;
   }
 
   void press() {

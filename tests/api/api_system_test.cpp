@@ -56,12 +56,7 @@ class ApiSystem : public ::testing::Test {
     ASSERT_TRUE(daemon_->start()) << daemon_->log();
     cli_ = daemon_->client();
     // The API is up before READY; the tests start from an idle box with its camera streaming.
-    for (int i = 0; i < 300; ++i) {
-      const auto res = cli_->Get("/api/v1/status");
-      if (res && res->status == 200 && body(res)["state"] == "idle") return;
-      sleepFor(0.05);
-    }
-    FAIL() << "armcapd did not become idle:\n" << daemon_->log();
+    ASSERT_TRUE(daemon_->waitUntilIdle()) << "armcapd did not become idle:\n" << daemon_->log();
   }
   void TearDown() override {
     if (daemon_->running()) {
@@ -114,7 +109,17 @@ TEST_F(ApiSystem, HealthzNeedsNoTokenEverythingElseDoes) {
 }
 
 TEST_F(ApiSystem, StatusReportsStateLedsVersionAndCamera) {
-  EXPECT_TRUE(ledSeen(*cli_, "ready", true));  // READY follows the camera's first frames
+  // The status's LEDs are read at each status refresh (twice a second), so right after the
+  // box turns idle they may still show the lamp test (all lit): wait for the idle pattern.
+  bool idleLeds = false;
+  for (int i = 0; i < 60 && !idleLeds; ++i, sleepFor(0.05)) {
+    const auto res = cli_->Get("/api/v1/status");
+    if (!res || res->status != 200) continue;
+    const json leds = body(res)["leds"];
+    idleLeds = leds["ready"] == true && leds["recording"] == false && leds["processing"] == false &&
+               leds["fault"] == false;
+  }
+  EXPECT_TRUE(idleLeds);
   const auto res = cli_->Get("/api/v1/status");
   ASSERT_TRUE(res);
   ASSERT_EQ(res->status, 200);
@@ -374,6 +379,7 @@ TEST(ApiTls, HttpsWithSelfSignedCertificate) {
   EXPECT_NE(daemon.log().find("api: listening on https://127.0.0.1:"), std::string::npos);
 
   // Verified against the self-signed certificate as CA, host name checked.
+  ASSERT_TRUE(daemon.waitUntilIdle()) << daemon.log();
   const auto cli = daemon.client();
   const auto status = cli->Get("/api/v1/status");
   ASSERT_TRUE(status) << httplib::to_string(status.error());

@@ -52,6 +52,16 @@ token=$(cat "$work/state/api.token")
 url="http://127.0.0.1:$port"
 api() { curl -sf -H "Authorization: Bearer $token" "$@"; }
 
+# The API answers before the camera's first frame: wait for an idle box with its camera up
+# (as a client must) before starting a session.
+idle() {
+  local status
+  status=$(api "$url/api/v1/status") || return 1
+  grep -q '"state":"idle"' <<<"$status" && grep -q '"camera":{[^}]*"ok":true' <<<"$status"
+}
+for _ in $(seq 300); do idle && break; sleep 0.1; done
+idle || fail "armcapd did not become idle with its camera up"
+
 # One session recorded through the API and processed (jobs "immediate") for the plot.
 api -X POST -d '' "$url/api/v1/sessions/start" >/dev/null || fail "start refused"
 sleep 6

@@ -19,18 +19,26 @@ namespace fs = std::filesystem;
 
 namespace {
 
-// A camera whose behaviour the test switches at run time: frames at ~200 Hz, or lost, or
-// refusing to open, or silent (a stall).
+// A camera whose behaviour the test switches at run time: 64x48 frames at ~200 Hz with depth
+// of a wall at 1.5 m, or lost, or refusing to open, or silent (a stall), or sending bad
+// frames.
 struct Script {
   std::atomic<bool> present{true};    // open() succeeds
   std::atomic<bool> streaming{true};  // read() delivers (false: Timeout)
   std::atomic<bool> lost{false};      // read() reports DeviceLost once
+  std::atomic<int> wrongSize{0};      // the next N frames are 32x24 (the camera says 64x48)
+  std::atomic<int> garbage{0};        // the next N frames have 0xFFFF for depth
   std::atomic<int> opens{0};
 };
 
+constexpr int kWidth = 64, kHeight = 48;
+
 class FakeCamera final : public hal::Camera {
  public:
-  explicit FakeCamera(Script& script) : script_(script) { info_.backend = "fake"; }
+  explicit FakeCamera(Script& script) : script_(script) {
+    info_.backend = "fake";
+    info_.intrinsics = {kWidth, kHeight, 60, 60, 31.5, 23.5};
+  }
   hal::Status open() override {
     ++script_.opens;
     if (!script_.present) return {hal::ErrorCode::NotFound, "fake camera unplugged"};
@@ -48,6 +56,12 @@ class FakeCamera final : public hal::Camera {
       return hal::ReadStatus::Timeout;
     }
     std::this_thread::sleep_for(std::chrono::milliseconds(5));
+    const bool small = takeOne(script_.wrongSize);
+    frame.width = small ? kWidth / 2 : kWidth;
+    frame.height = small ? kHeight / 2 : kHeight;
+    const size_t pixels = static_cast<size_t>(frame.width) * frame.height;
+    frame.colorBgr.assign(3 * pixels, 128);
+    frame.depth.assign(pixels, takeOne(script_.garbage) ? 0xFFFF : 1500);
     frame.number = number_++;
     frame.deviceTime_s = frame.number * 0.005;
     frame.hostMonotonic_s = monotonicSeconds();
@@ -57,6 +71,13 @@ class FakeCamera final : public hal::Camera {
   void close() override {}
 
  private:
+  static bool takeOne(std::atomic<int>& left) {
+    int n = left.load();
+    while (n > 0 && !left.compare_exchange_weak(n, n - 1)) {
+    }
+    return n > 0;
+  }
+
   Script& script_;
   hal::CameraInfo info_;
   uint64_t number_ = 0;
@@ -105,9 +126,10 @@ class CaptureLoopTest : public ::testing::Test {
     storage_.reset();
     fs::remove_all(dir_);
   }
+  // Polls pred every 10 ms for up to timeout_s (generous: a loaded 2-core machine).
   template <typename Pred>
-  bool eventually(Pred pred) {
-    for (int i = 0; i < 300 && !pred(); ++i) ::usleep(10000);
+  bool eventually(Pred pred, double timeout_s = 3) {
+    for (int i = 0; i < timeout_s * 100 && !pred(); ++i) ::usleep(10000);
     return pred();
   }
   std::vector<std::string> downs() {
@@ -154,7 +176,34 @@ TEST_F(CaptureLoopTest, MissingAtStartThenPluggedIn) {
   EXPECT_EQ(downs().size(), 1u);
   script_.present = true;
   ASSERT_TRUE(eventually([&] { return capture_->cameraStreaming(); }));
-  EXPECT_EQ(ups_.load(), 1);
+  ASSERT_TRUE(eventually([&] { return ups_.load() == 1; }));  // once its first frame arrives
+  EXPECT_EQ(downs().size(), 1u);
+}
+
+// Caught in the fault tests: a camera that opens but sends nothing (a stall) used to be
+// reported up at every reconnect, flipping the box from fault to idle every few seconds.
+TEST_F(CaptureLoopTest, CameraIsUpOnlyOnceAFrameArrives) {
+  script_.streaming = false;
+  capture_->start();
+  ASSERT_TRUE(eventually([&] { return capture_->cameraStreaming(); }));
+  ::usleep(200000);  // open and started, but no frame yet
+  EXPECT_EQ(ups_.load(), 0);
+  script_.streaming = true;
+  ASSERT_TRUE(eventually([&] { return ups_.load() == 1; }));
+}
+
+// A camera that opens and stalls, again and again (reconnects at once after each 0.3 s
+// stall): one down with the stall's reason, no up, until frames come.
+TEST_F(CaptureLoopTest, ACameraThatKeepsStallingIsDownOnce) {
+  script_.streaming = false;
+  capture_->start();
+  ASSERT_TRUE(eventually([&] { return script_.opens.load() >= 4; }, 10));  // >= 3 stalls
+  ASSERT_EQ(downs().size(), 1u);
+  EXPECT_EQ(downs()[0], "camera stalled: no frame for 0.3 s");
+  EXPECT_EQ(ups_.load(), 0);
+  script_.streaming = true;
+  ASSERT_TRUE(eventually([&] { return ups_.load() == 1; }));
+  EXPECT_EQ(downs().size(), 1u);
 }
 
 TEST_F(CaptureLoopTest, DeviceLostIsReportedOnceAndReconnects) {
@@ -179,4 +228,64 @@ TEST_F(CaptureLoopTest, StallBeyondTheTimeoutIsACameraLoss) {
   EXPECT_EQ(downs()[0].rfind("camera stalled: no frame for", 0), 0u) << downs()[0];
   script_.streaming = true;
   ASSERT_TRUE(eventually([&] { return ups_.load() == 2; }));
+}
+
+// A few frames of the wrong size are dropped and counted, not sampled (the tracker would
+// read outside their buffers) and not a camera loss: the session goes on.
+TEST_F(CaptureLoopTest, WrongSizeFramesAreDroppedAndCounted) {
+  capture_->start();
+  ASSERT_TRUE(eventually([&] { return ups_.load() == 1; }));
+  const int64_t session = storage_->createSession(0, "fake", 0);
+  capture_->beginSession(session);
+  ::usleep(50000);
+  script_.wrongSize = 7;
+  ASSERT_TRUE(eventually([&] { return script_.wrongSize.load() == 0; }));
+  ::usleep(50000);
+  const uint64_t frames = capture_->endSession();
+  writer_->flush();
+  EXPECT_EQ(capture_->stats().framesWrongSize, 7u);
+  EXPECT_EQ(storage_->sampleCount(session), static_cast<int64_t>(frames));
+  // The dropped frames are the gaps in the stored frame numbers.
+  const std::vector<SampleRow> rows = storage_->samples(session);
+  ASSERT_GT(rows.size(), 10u);
+  int64_t missing = 0;
+  for (size_t i = 1; i < rows.size(); ++i)
+    missing += rows[i].frameNumber - rows[i - 1].frameNumber - 1;
+  EXPECT_EQ(missing, 7);
+  EXPECT_TRUE(downs().empty());
+  EXPECT_EQ(ups_.load(), 1);
+}
+
+// Noise for depth is sampled (the pipeline leaves the 3D positions missing) and counted.
+TEST_F(CaptureLoopTest, GarbageDepthFramesAreSampledAndCounted) {
+  capture_->start();
+  ASSERT_TRUE(eventually([&] { return ups_.load() == 1; }));
+  const int64_t session = storage_->createSession(0, "fake", 0);
+  capture_->beginSession(session);
+  script_.garbage = 5;
+  ASSERT_TRUE(eventually([&] { return script_.garbage.load() == 0; }));
+  ::usleep(50000);
+  const uint64_t frames = capture_->endSession();
+  writer_->flush();
+  EXPECT_EQ(capture_->stats().framesGarbageDepth, 5u);
+  EXPECT_EQ(capture_->stats().framesWrongSize, 0u);
+  EXPECT_EQ(storage_->sampleCount(session), static_cast<int64_t>(frames));
+  EXPECT_TRUE(downs().empty());
+}
+
+// Bad frames for longer than the stall timeout are a camera loss like a stall, said once
+// over the reconnects that follow; the first good frame brings the camera back.
+TEST_F(CaptureLoopTest, BadFramesBeyondTheStallTimeoutAreACameraLoss) {
+  capture_->start();
+  ASSERT_TRUE(eventually([&] { return ups_.load() == 1; }));
+  const int opensBefore = script_.opens.load();
+  script_.wrongSize = 1000000;
+  ASSERT_TRUE(eventually([&] { return script_.opens.load() >= opensBefore + 3; }, 10));
+  ASSERT_EQ(downs().size(), 1u);
+  EXPECT_EQ(downs()[0],
+            "camera frames unusable for 0.3 s: size differs from the camera's intrinsics");
+  EXPECT_EQ(ups_.load(), 1);
+  script_.wrongSize = 0;
+  ASSERT_TRUE(eventually([&] { return ups_.load() == 2; }));
+  EXPECT_EQ(downs().size(), 1u);
 }

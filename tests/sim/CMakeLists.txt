@@ -9,3 +9,5 @@ armcap_test(test_sim_kinect_frames SOURCES measure_kinect_frames.cpp
             LIBS daemon_pipeline opencv_core opencv_imgcodecs LABELS golden)
 armcap_test(test_sim_cli SOURCES simulate_cli_test.cpp LABELS system)
 add_dependencies(test_sim_cli armcap)
+armcap_test(test_sim_spoiled_frames SOURCES spoiled_frames_test.cpp
+            LIBS daemon_pipeline opencv_core opencv_imgcodecs LABELS unit)

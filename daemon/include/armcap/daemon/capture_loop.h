@@ -36,11 +36,27 @@ using SamplerMaker = std::function<std::unique_ptr<FrameSampler>(const hal::Came
 
 struct CaptureSettings {
   double reconnectInterval_s = 3.0;  ///< [camera] reconnect_interval_s
-  double stallTimeout_s = 2.0;       ///< [camera] stall_timeout_s
-  int readTimeout_ms = 100;          ///< one read(): bounds how late a request is seen
+  /// [camera] stall_timeout_s: this long without a usable frame (none at all, or only
+  /// frames of the wrong size or with noise for depth) is a camera loss.
+  double stallTimeout_s = 2.0;
+  int readTimeout_ms = 100;  ///< one read(): bounds how late a request is seen
 };
 
 /// Called on the capture thread; the daemon posts them to its event loop.
+///
+/// The camera's states as the callbacks tell them:
+///
+///   state     event                                             callback
+///   starting  open() fails                                      cameraDown(reason)
+///   starting  opens; first usable frame                         cameraUp
+///   up        lost, error, or stall_timeout_s without a usable  cameraDown(reason)
+///             frame (stalled, or only bad frames)
+///   down      reopens; first usable frame                       cameraUp
+///   down      fails again (reopen fails, or opens and stalls)   cameraDown(reason) only if
+///                                                               the reason is new
+///
+/// So up means "frames are arriving", not "open() worked": a camera that opens and then
+/// sends nothing stays down however often it is reopened, and says so once.
 struct CaptureCallbacks {
   std::function<void(const hal::CameraInfo&)> cameraUp;
   std::function<void(const std::string& reason)> cameraDown;
@@ -57,7 +73,12 @@ struct CaptureStats {
   uint64_t sessionFrames = 0;     ///< frames turned into samples
   uint64_t cameraNumberGaps = 0;  ///< frames the camera numbered but never delivered
   uint64_t samplesRefused = 0;    ///< the writer queue was full: samples lost
-  double processTotal_s = 0;      ///< host time in the sampler (tracker), all frames
+  /// Frames dropped unsampled: their size differs from the camera's intrinsics (or their
+  /// buffers from their size), so the tracker would read the wrong pixels.
+  uint64_t framesWrongSize = 0;
+  /// Frames whose depth is noise (checkFrame): sampled without 3D positions.
+  uint64_t framesGarbageDepth = 0;
+  double processTotal_s = 0;  ///< host time in the sampler (tracker), all frames
   double processMax_s = 0;
   double cpuTotal_s = 0;  ///< capture thread CPU time while sampling
   uint64_t reconnects = 0;
@@ -84,6 +105,7 @@ class CaptureLoop {
   /// at most about one read timeout plus one frame). Returns the session's frame count.
   uint64_t endSession();
 
+  /// The camera is open and started (frames may not be arriving yet: see CaptureCallbacks).
   bool cameraStreaming() const { return streaming_.load(); }
   /// The capture thread went round its loop within the last few seconds.
   bool healthy(double now_s) const;
@@ -93,6 +115,9 @@ class CaptureLoop {
   void run();
   void applyRequests();
   void lose(const std::string& reason);
+  void reportDown(const std::string& reason);
+  void sampleFrame(const hal::Frame& frame, int64_t session, const std::string& recordingDir,
+                   double now);
 
   CameraMaker makeCamera_;
   SamplerMaker makeSampler_;
@@ -116,7 +141,11 @@ class CaptureLoop {
   uint64_t lastSessionFrames_ = 0;
   CaptureStats stats_;
 
-  bool justLost_ = false;  // capture thread only
+  // Capture thread only.
+  bool justLost_ = false;       // the reopen that fails right after a loss is not news
+  bool upReported_ = false;     // cameraUp said, no cameraDown since
+  bool everReported_ = false;   // the first word (up or down) went out
+  std::string lastDownReason_;  // the last cameraDown reason (or swallowed failure)
   std::atomic<bool> stopping_{false};
   std::atomic<bool> streaming_{false};
   std::atomic<double> heartbeat_s_{0};

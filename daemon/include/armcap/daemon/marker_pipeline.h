@@ -58,7 +58,8 @@ struct MarkerStageCounts {
 /// What the stage did, for report.json.
 struct MarkerStageSummary {
   std::size_t frames = 0;
-  std::size_t framesWithDepth = 0;
+  std::size_t framesWithDepth = 0;     ///< with usable depth
+  std::size_t framesGarbageDepth = 0;  ///< with depth that checkFrame() called noise
   double firstTime_s = 0;
   double lastTime_s = 0;
   double medianInterval_s = 0;  ///< of the frame timestamps
@@ -76,6 +77,35 @@ struct MarkerStageSummary {
   double measuredRate_Hz() const;
 };
 
+/// What makes a frame unusable before any tracking.
+enum class FrameFault {
+  None,          ///< usable
+  WrongSize,     ///< width x height differ from the camera's intrinsics, or a buffer's size
+                 ///< differs from width x height (colour 3 bytes a pixel, depth 1 unit a pixel)
+  GarbageDepth,  ///< the depth image is noise (see checkFrame): it gives no 3D position
+};
+const char* frameFaultName(FrameFault fault);
+
+/// The verdict on one frame; detail says what is wrong ("" when usable).
+struct FrameCheck {
+  FrameFault fault = FrameFault::None;
+  std::string detail;
+  /// Of the grid's measured depth pixels, the fraction out of range or jumping (0..1; 0
+  /// when the frame has no depth, its size is wrong or too few pixels are measured).
+  double depthNoiseFraction = 0;
+  bool usable() const { return fault == FrameFault::None; }
+};
+
+/// Checks a frame against the intrinsics of the camera that sent it: sizes first, then,
+/// when it has depth, whether that depth is noise. Noise means: on a grid of every 4th pixel
+/// of every 4th row, at least 100 pixels measured (non-zero) and more than half of them
+/// either outside depth's [minDepth_m, maxDepth_m] or more than 10 % away from the pixel to
+/// their right. A real depth image (smooth surfaces, jumps only along outlines) stays far
+/// below half; random or saturated (0xFFFF) depth is far above it. Costs about 20 us at
+/// 640x480. Thread-safe (pure).
+FrameCheck checkFrame(const hal::Frame& frame, const hal::Intrinsics& intrinsics,
+                      const algo::DepthLiftParams& depth = {});
+
 /// Turns frames into MarkerSamples. Feed frames in time order. Not thread-safe.
 class MarkerPipeline {
  public:
@@ -86,8 +116,10 @@ class MarkerPipeline {
   MarkerPipeline(MarkerPipeline&&) noexcept;
   MarkerPipeline& operator=(MarkerPipeline&&) noexcept;
 
-  /// One frame. Throws std::invalid_argument when its size differs from the camera's or its
-  /// buffers are shorter than its size says.
+  /// One frame. Throws std::invalid_argument when checkFrame() finds its size wrong (callers
+  /// that must not throw check first). Depth that checkFrame() calls noise is not lifted:
+  /// the markers keep their image positions and have no 3D position (counted in
+  /// MarkerStageSummary::framesGarbageDepth), instead of a position metres away.
   MarkerSample process(const hal::Frame& frame);
 
   const MarkerStageSummary& summary() const;
