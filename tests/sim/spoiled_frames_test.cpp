@@ -10,6 +10,8 @@
 #include <opencv2/core.hpp>
 #include <opencv2/imgcodecs.hpp>
 
+#include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
@@ -17,6 +19,7 @@
 #include <memory>
 #include <stdexcept>
 #include <string>
+#include <vector>
 
 #include <unistd.h>
 
@@ -129,13 +132,22 @@ TEST_F(SpoiledProtocolFrames, NoiseForDepthGivesNoPositionNotAWrongOne) {
 // The simulated Kinect with every flaw on, over a protocol's first 10 s: never noise.
 TEST_F(SpoiledProtocolFrames, SimulatedDepthIsNeverNoise) {
   double worst = 0;
+  std::vector<double> took_us;  // for the record, not asserted (the capture thread pays it)
   for (int i = 0; i < 300; ++i) {
     ASSERT_EQ(plain_->read(reference_, 100), hal::ReadStatus::Frame);
+    const auto start = std::chrono::steady_clock::now();
     const daemon::FrameCheck check = daemon::checkFrame(reference_, plain_->info().intrinsics);
+    took_us.push_back(
+        std::chrono::duration<double, std::micro>(std::chrono::steady_clock::now() - start)
+            .count());
     ASSERT_TRUE(check.usable()) << check.detail;
     worst = std::max(worst, check.depthNoiseFraction);
   }
-  std::printf("simulated depth: at most %.1f %% of grid pixels implausible\n", 100 * worst);
+  std::nth_element(took_us.begin(), took_us.begin() + took_us.size() / 2, took_us.end());
+  std::printf(
+      "simulated depth: at most %.1f %% of grid pixels implausible; checkFrame median "
+      "%.1f us\n",
+      100 * worst, took_us[took_us.size() / 2]);
   EXPECT_LT(worst, 0.25);
 }
 

@@ -101,8 +101,10 @@ struct FrameCheck {
 /// of every 4th row, at least 100 pixels measured (non-zero) and more than half of them
 /// either outside depth's [minDepth_m, maxDepth_m] or more than 10 % away from the pixel to
 /// their right. A real depth image (smooth surfaces, jumps only along outlines) stays far
-/// below half; random or saturated (0xFFFF) depth is far above it. Costs about 20 us at
-/// 640x480. Thread-safe (pure).
+/// below half (the Kinect v1 and PrimeSense frames of tests/data: 0.1-2 %, an Azure Kinect
+/// frame 16 %, the simulator 0.1 %); random or saturated (0xFFFF) depth is above 85 %.
+/// Costs about 40 us at 640x480 (median on simulator frames, test_sim_spoiled_frames).
+/// Thread-safe (pure).
 FrameCheck checkFrame(const hal::Frame& frame, const hal::Intrinsics& intrinsics,
                       const algo::DepthLiftParams& depth = {});
 
