@@ -91,6 +91,7 @@ void SampleWriter::run() {
     // One transaction per session present in the batch (normally exactly one).
     const double start_s = monotonicNow_s();
     std::string error;
+    bool full = false;
     size_t written = 0;
     size_t begin = 0;
     while (begin < batch.size()) {
@@ -103,6 +104,7 @@ void SampleWriter::run() {
         written += rows.size();
       } catch (const StorageError& e) {
         error = e.what();
+        full = full || e.full();
       }
       begin = end;
     }
@@ -116,6 +118,7 @@ void SampleWriter::run() {
     if (elapsed_ms > stats_.maxBatch_ms) stats_.maxBatch_ms = elapsed_ms;
     if (!error.empty()) {
       stats_.failures += 1;
+      if (full) stats_.fullFailures += 1;
       stats_.lastError = error;
     }
     committed_ += batch.size();

@@ -20,8 +20,15 @@ struct Storage::Impl {
   std::string name;  // file name for messages
   std::map<std::string, sqlite3_stmt*> statements;
 
+  // SQLITE_FULL is a disk that filled up (or max_page_count): the one failure the appliance
+  // waits out instead of reporting as broken (StorageError::full()).
+  bool lastErrorIsFull() const {
+    return db && (sqlite3_extended_errcode(db) & 0xff) == SQLITE_FULL;
+  }
+
   [[noreturn]] void fail(const std::string& what) const {
-    throw StorageError(name + ": " + what + ": " + (db ? sqlite3_errmsg(db) : "cannot open"));
+    throw StorageError(name + ": " + what + ": " + (db ? sqlite3_errmsg(db) : "cannot open"),
+                       lastErrorIsFull());
   }
 
   void exec(const char* sql, const char* what) {
@@ -29,7 +36,7 @@ struct Storage::Impl {
     if (sqlite3_exec(db, sql, nullptr, nullptr, &message) != SQLITE_OK) {
       const std::string text = message ? message : "?";
       sqlite3_free(message);
-      throw StorageError(name + ": " + what + ": " + text);
+      throw StorageError(name + ": " + what + ": " + text, lastErrorIsFull());
     }
   }
 
@@ -63,16 +70,18 @@ struct Storage::Impl {
     return false;
   }
 
-  // BEGIN IMMEDIATE ... COMMIT around fn, rolled back if fn throws.
+  // BEGIN IMMEDIATE ... COMMIT around fn, rolled back if fn or the COMMIT throws. A COMMIT
+  // that fails (SQLITE_FULL while writing the WAL frames) may leave the transaction open, and
+  // an open transaction would hold the write lock and fold every later call into it.
   void transaction(const std::function<void()>& fn, const char* what) {
     run(prepare("BEGIN IMMEDIATE"), what);
     try {
       fn();
+      run(prepare("COMMIT"), what);
     } catch (...) {
-      sqlite3_exec(db, "ROLLBACK", nullptr, nullptr, nullptr);
+      if (!sqlite3_get_autocommit(db)) sqlite3_exec(db, "ROLLBACK", nullptr, nullptr, nullptr);
       throw;
     }
-    run(prepare("COMMIT"), what);
   }
 
   int userVersion() {
@@ -115,9 +124,9 @@ struct Storage::Impl {
     if (version != 0) return;
     sqlite3_stmt* stmt =
         prepare("SELECT name FROM sqlite_master WHERE name NOT LIKE 'sqlite_%' LIMIT 1");
-    const std::string table =
-        row(stmt, "inspect tables") ? reinterpret_cast<const char*>(sqlite3_column_text(stmt, 0))
-                                    : "";
+    const std::string table = row(stmt, "inspect tables")
+                                  ? reinterpret_cast<const char*>(sqlite3_column_text(stmt, 0))
+                                  : "";
     sqlite3_reset(stmt);
     if (!table.empty())
       throw StorageError(name + ": not an armcap database (schema version 0 with a table \"" +

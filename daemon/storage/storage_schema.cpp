@@ -42,6 +42,8 @@ const char* endReasonName(EndReason reason) {
       return "shutdown";
     case EndReason::Interrupted:
       return "interrupted";
+    case EndReason::StorageFull:
+      return "storage_full";
   }
   return "";
 }
@@ -77,8 +79,9 @@ SessionState parseSessionState(const std::string& s) {
 }
 
 EndReason parseEndReason(const std::string& s) {
-  for (EndReason v : {EndReason::Button, EndReason::Api, EndReason::MaxDuration,
-                      EndReason::CameraLost, EndReason::Shutdown, EndReason::Interrupted})
+  for (EndReason v :
+       {EndReason::Button, EndReason::Api, EndReason::MaxDuration, EndReason::CameraLost,
+        EndReason::Shutdown, EndReason::Interrupted, EndReason::StorageFull})
     if (s == endReasonName(v)) return v;
   return EndReason::None;
 }

@@ -5,7 +5,7 @@ armcap_test(daemon_system_test
   LABELS unit)
 armcap_test(daemon_storage_test
   SOURCES storage_test.cpp
-  LIBS daemon_storage
+  LIBS daemon_storage PkgConfig::SQLITE3
   LABELS system)
 armcap_test(daemon_core_test
   SOURCES session_machine_test.cpp

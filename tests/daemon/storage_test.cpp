@@ -3,11 +3,13 @@
 #include <armcap/daemon/storage.h>
 
 #include <gtest/gtest.h>
+#include <sqlite3.h>
 
 #include <signal.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <atomic>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
@@ -47,6 +49,45 @@ SampleRow makeSample(int64_t frame) {
     r.markers[m].state = 1 + (m % 2);
   }
   return r;
+}
+
+// A full disk without root or a small filesystem: SQLite's own page limit gives the same
+// SQLITE_FULL ("database or disk is full") that a full disk gives. Storage has no way to set
+// it (nor should it); SQLite's auto-extension hook, registered by the test process only,
+// runs PRAGMA max_page_count on every connection opened while a limit is set.
+std::atomic<int> gPageLimit{0};
+
+int limitPages(sqlite3* db, const char**, const struct sqlite3_api_routines*) {
+  const int limit = gPageLimit.load();
+  if (limit <= 0) return SQLITE_OK;
+  const std::string sql = "PRAGMA max_page_count = " + std::to_string(limit);
+  return sqlite3_exec(db, sql.c_str(), nullptr, nullptr, nullptr);
+}
+
+// Connections opened while alive get at most `pages` pages; later ones none of this.
+struct PageLimit {
+  explicit PageLimit(int pages) {
+    gPageLimit = pages;
+    sqlite3_auto_extension(reinterpret_cast<void (*)()>(limitPages));
+  }
+  ~PageLimit() {
+    sqlite3_cancel_auto_extension(reinterpret_cast<void (*)()>(limitPages));
+    gPageLimit = 0;
+  }
+};
+
+int pageCount(const std::string& path) {
+  sqlite3* db = nullptr;
+  int pages = -1;
+  if (sqlite3_open_v2(path.c_str(), &db, SQLITE_OPEN_READONLY, nullptr) == SQLITE_OK) {
+    sqlite3_stmt* stmt = nullptr;
+    if (sqlite3_prepare_v2(db, "PRAGMA page_count", -1, &stmt, nullptr) == SQLITE_OK &&
+        sqlite3_step(stmt) == SQLITE_ROW)
+      pages = sqlite3_column_int(stmt, 0);
+    sqlite3_finalize(stmt);
+  }
+  sqlite3_close(db);
+  return pages;
 }
 
 }  // namespace
@@ -327,4 +368,86 @@ TEST_F(StorageTest, KillNineNeverLosesCommittedSamples) {
     frame = count;
   }
   EXPECT_GT(frame, 0);
+}
+
+// Issue 9, disk full: a write refused for want of room is a StorageError that says so
+// (full()), unlike other refusals, and leaves the connection usable: the transaction is
+// rolled back, not left open to swallow the next call.
+TEST_F(StorageTest, FullDatabaseIsAStorageErrorOfItsOwnKind) {
+  const int64_t id = Storage(db()).createSession(0, "sim", 1.7e9);
+  const int pages = pageCount(db());
+  ASSERT_GT(pages, 0);
+  PageLimit limit(pages + 2);
+  Storage storage(db());
+  std::vector<SampleRow> rows;
+  for (int k = 0; k < 2000; ++k) rows.push_back(makeSample(k));  // ~60 pages of samples
+  try {
+    storage.insertSamples(id, rows);
+    FAIL() << "2000 samples fitted in 2 pages";
+  } catch (const StorageError& e) {
+    EXPECT_TRUE(e.full()) << e.what();
+    EXPECT_NE(std::string(e.what()).find("database or disk is full"), std::string::npos)
+        << e.what();
+  }
+  EXPECT_EQ(storage.sampleCount(id), 0);  // all or nothing
+  // The same connection goes on: a small write fits, and is its own transaction.
+  storage.insertSamples(id, {makeSample(0)});
+  EXPECT_EQ(storage.sampleCount(id), 1);
+  // Any other refusal is not "full": samples of a session that does not exist (foreign key).
+  try {
+    storage.insertSamples(id + 100, {makeSample(1)});
+    FAIL() << "samples of a missing session were stored";
+  } catch (const StorageError& e) {
+    EXPECT_FALSE(e.full()) << e.what();
+  }
+  EXPECT_EQ(storage.integrityCheck(), "ok");
+}
+
+// Issue 9, disk full while recording, at the writer: batches that do not fit are refused
+// whole and counted as full; every batch committed before them is kept, sample for sample,
+// and the file stays intact. Once there is room again a writer stores the next session.
+TEST_F(StorageTest, SampleWriterOnAFullDiskKeepsEveryCommittedBatch) {
+  const int64_t id = Storage(db()).createSession(0, "sim", 1.7e9);
+  const int pages = pageCount(db());
+  ASSERT_GT(pages, 0);
+  SampleWriterStats stats;
+  int64_t pushed = 0;
+  {
+    PageLimit limit(pages + 12);  // room for a few hundred samples
+    SampleWriterSettings settings;
+    settings.batchInterval_s = 0.05;
+    settings.batchMaxSamples = 16;
+    SampleWriter writer(db(), settings);
+    // 16 at a time, each flushed, until the first refusal (bounded: 12 pages hold far
+    // fewer than 40 000 samples).
+    while (writer.stats().failures == 0 && pushed < 40000) {
+      for (int k = 0; k < 16; ++k) ASSERT_TRUE(writer.push(id, makeSample(pushed++)));
+      writer.flush();
+    }
+    stats = writer.stats();
+  }
+  ASSERT_GE(stats.failures, 1u) << pushed << " samples fitted";
+  EXPECT_EQ(stats.fullFailures, stats.failures);
+  EXPECT_NE(stats.lastError.find("database or disk is full"), std::string::npos) << stats.lastError;
+  EXPECT_GT(stats.written, 0u);
+  EXPECT_LT(stats.written, static_cast<uint64_t>(pushed));
+
+  Storage reader(db());
+  EXPECT_EQ(reader.integrityCheck(), "ok");
+  const std::vector<SampleRow> kept = reader.samples(id);
+  ASSERT_EQ(kept.size(), stats.written);
+  // The committed batches are the first ones pushed: frames 0 .. written-1, each whole.
+  for (size_t k = 0; k < kept.size(); ++k) {
+    ASSERT_EQ(kept[k].frameNumber, static_cast<int64_t>(k));
+    EXPECT_DOUBLE_EQ(kept[k].markers[2].u_px, makeSample(k).markers[2].u_px);
+  }
+
+  // Space returns (no limit on new connections): the next session is stored in full.
+  const int64_t next = reader.createSession(0, "sim", 1.7e9 + 60);
+  SampleWriter writer(db(), SampleWriterSettings{});
+  for (int k = 0; k < 100; ++k) writer.push(next, makeSample(k));
+  writer.flush();
+  EXPECT_EQ(writer.stats().failures, 0u);
+  EXPECT_EQ(reader.sampleCount(next), 100);
+  EXPECT_EQ(reader.sampleCount(id), static_cast<int64_t>(stats.written));
 }

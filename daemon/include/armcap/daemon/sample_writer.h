@@ -21,15 +21,16 @@ struct SampleWriterSettings {
 
 /// What the writer did, for the status snapshot and bench_daemon.
 struct SampleWriterStats {
-  uint64_t queued = 0;       ///< samples accepted by push()
-  uint64_t written = 0;      ///< samples committed
-  uint64_t dropped = 0;      ///< samples refused because the queue was full
-  uint64_t batches = 0;      ///< transactions committed
-  uint64_t failures = 0;     ///< batches SQLite refused (logged; the samples are lost)
-  double maxBatch_ms = 0;    ///< slowest commit
-  double totalBatch_ms = 0;  ///< sum over batches (mean = total / batches)
-  size_t maxQueueDepth = 0;  ///< high-water mark of waiting samples
-  std::string lastError;
+  uint64_t queued = 0;        ///< samples accepted by push()
+  uint64_t written = 0;       ///< samples committed
+  uint64_t dropped = 0;       ///< samples refused because the queue was full
+  uint64_t batches = 0;       ///< transactions committed
+  uint64_t failures = 0;      ///< batches SQLite refused (logged; the samples are lost)
+  uint64_t fullFailures = 0;  ///< ... of them because the disk (or page limit) was full
+  double maxBatch_ms = 0;     ///< slowest commit
+  double totalBatch_ms = 0;   ///< sum over batches (mean = total / batches)
+  size_t maxQueueDepth = 0;   ///< high-water mark of waiting samples
+  std::string lastError;      ///< the last refused batch's StorageError::what()
 };
 
 /// Owns a Storage connection of its own on the writer thread. push() never waits for SQLite:

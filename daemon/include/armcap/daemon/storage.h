@@ -13,10 +13,17 @@
 namespace armcap::daemon {
 
 /// A database that cannot be opened, migrated or written: what() names the operation and
-/// SQLite's message ("armcap.db: insert samples: database or disk is full").
+/// SQLite's message ("armcap.db: insert samples: database or disk is full"). full() tells a
+/// full disk (or SQLite's page limit, SQLITE_FULL) from every other failure, because only
+/// that one goes away by itself once space is freed.
 class StorageError : public std::runtime_error {
  public:
-  using std::runtime_error::runtime_error;
+  explicit StorageError(const std::string& what, bool full = false)
+      : std::runtime_error(what), full_(full) {}
+  bool full() const { return full_; }
+
+ private:
+  bool full_;
 };
 
 inline constexpr double kMissing = std::numeric_limits<double>::quiet_NaN();
@@ -54,8 +61,18 @@ struct SampleRow {
 enum class SessionState { Recording, Queued, Processing, Done, Failed, Interrupted };
 const char* sessionStateName(SessionState state);
 
-/// Why a recording ended.
-enum class EndReason { None, Button, Api, MaxDuration, CameraLost, Shutdown, Interrupted };
+/// Why a recording ended. StorageFull: the database could not take more samples (disk full);
+/// the session keeps every sample of the batches committed before.
+enum class EndReason {
+  None,
+  Button,
+  Api,
+  MaxDuration,
+  CameraLost,
+  Shutdown,
+  Interrupted,
+  StorageFull
+};
 const char* endReasonName(EndReason reason);
 
 /// Who was recorded (subject.json of recording.md).
