@@ -10,7 +10,9 @@ namespace {
 
 CommandReply fromSessionReply(const SessionReply& r) {
   CommandReply out;
-  out.outcome = r.accepted ? CommandOutcome::Accepted : CommandOutcome::Conflict;
+  out.outcome = r.accepted      ? CommandOutcome::Accepted
+                : r.unavailable ? CommandOutcome::Unavailable
+                                : CommandOutcome::Conflict;
   out.reason = r.reason;
   out.sessionId = r.sessionId;
   return out;

@@ -1,6 +1,8 @@
 // The appliance: init in order, the event loop's handlers, tear down in reverse.
 #include <armcap/daemon/appliance.h>
 
+#include "disk_reserve.h"
+
 #include <armcap/daemon/camera_factory.h>
 #include <armcap/daemon/capture_loop.h>
 #include <armcap/daemon/job_runner.h>
@@ -25,6 +27,15 @@
 namespace armcap::daemon {
 
 namespace {
+
+// Room kept for closing a session on a full disk: closing and queueing write a few 4 KiB
+// pages; a MiB leaves ample margin for WAL frames and the job row (disk_reserve.h).
+constexpr int64_t kReserveBytes = 1 << 20;
+// Free room, beyond the reserve, before recording may start again after the disk was full:
+// about two minutes of samples, so that a press does not start a session that fills it at once.
+constexpr int64_t kMinFreeToRecord_bytes = 1 << 20;
+// How often a full storage is probed for returned space.
+constexpr double kSpaceProbeInterval_s = 2.0;
 
 double wallClockUnix() {
   timespec ts{};
@@ -121,6 +132,7 @@ struct Appliance::Impl {
   std::unique_ptr<hal::Gpio> gpio;
   std::unique_ptr<JobRunner> jobs;
   std::unique_ptr<CaptureLoop> capture;
+  std::unique_ptr<DiskReserve> reserve;  // with storage: room to close a session on a full disk
 
   bool ready = false;  // READY=1 sent
   bool stopping = false;
@@ -131,6 +143,21 @@ struct Appliance::Impl {
   double modeSince_s = monotonicSeconds();
   hal::ApplianceMode ledMode = hal::ApplianceMode::Starting;
   bool watchdogStarved = false;
+
+  // Storage faults (loop thread).
+  uint64_t writerFailuresSeen = 0;
+  uint64_t writerFullFailuresSeen = 0;
+  double nextSpaceProbe_s = 0;
+  std::string lastSpaceShortage;  // logged once per distinct reason
+  // A stopped session to mark closed; kept in `unclosed` when the closing write failed on
+  // the full disk, and closed once space returns.
+  struct ClosingSession {
+    int64_t id = 0;
+    EndReason reason = EndReason::None;
+    bool cutShort = false;
+    uint64_t frames = 0;  // captured in the session, for the log
+  };
+  std::optional<ClosingSession> unclosed;
 
   mutable std::mutex statusMutex;
   StatusSnapshot snapshot;
@@ -152,9 +179,9 @@ struct Appliance::Impl {
         stopSession(t.endReason, t.cutShort);
       }
       if (t.cancelJob && jobs) jobs->cancel();
-      if (t.startSession) answer.sessionId = startSession(event);
-      if (t.next != before)
-        logInfo("state %s -> %s (%s)", boxStateName(before), boxStateName(t.next),
+      if (t.startSession) startSession(event, answer);
+      if (machine.state() != before)
+        logInfo("state %s -> %s (%s)", boxStateName(before), boxStateName(machine.state()),
                 sessionEventName(event));
     }
     if (machine.state() != before) modeSince_s = monotonicSeconds();
@@ -162,7 +189,9 @@ struct Appliance::Impl {
     if (reply) reply(answer);
   }
 
-  int64_t startSession(SessionEvent cause) {
+  // Opens a session (answer gets its id); a database that refuses returns the box to idle,
+  // or to Fault when the disk is full.
+  void startSession(SessionEvent cause, SessionReply& answer) {
     try {
       const int64_t subjectId = storage->findOrAddSubject(subjectRowFrom(config.subject));
       sessionId = storage->createSession(subjectId, cameraDescription, wallClockUnix());
@@ -176,14 +205,19 @@ struct Appliance::Impl {
       sessionStarted_s = monotonicSeconds();
       logInfo("session %lld started (%s)", static_cast<long long>(sessionId),
               sessionEventName(cause));
-      return sessionId;
+      answer.sessionId = sessionId;
     } catch (const StorageError& e) {
-      // Cannot store anything: say so and return to idle rather than record into nothing.
+      // Cannot store anything: say so rather than record into nothing.
       logError("cannot start a session: %s", e.what());
       setStorageError(e.what());
       sessionId = 0;
-      machine.handle(SessionEvent::StopRequest);
-      return 0;
+      answer.accepted = false;
+      answer.reason = std::string("cannot start a session: ") + e.what();
+      if (jobs) jobs->setRecording(false);
+      if (e.full())
+        enterStorageFull(e.what());
+      else
+        machine.handle(SessionEvent::StopRequest);
     }
   }
 
@@ -191,22 +225,92 @@ struct Appliance::Impl {
     if (sessionId == 0) return;
     const int64_t id = sessionId;
     const uint64_t frames = capture->endSession();
-    writer->flush();  // every sample of the session is committed before it is closed
+    writer->flush();  // every sample of the session is committed (or refused) before it closes
     sessionId = 0;
     if (jobs) jobs->setRecording(false);
-    try {
-      storage->finishSession(id, reason, cutShort);
-      storage->enqueueJob(id);
-      const auto info = storage->session(id);
-      logInfo("session %lld stopped (%s%s): %llu frames, %lld samples, %.1f s; queued",
-              static_cast<long long>(id), endReasonName(reason), cutShort ? ", cut short" : "",
-              static_cast<unsigned long long>(frames),
-              static_cast<long long>(info ? info->sampleCount : 0), info ? info->duration_s : 0.0);
-    } catch (const StorageError& e) {
-      logError("session %lld: cannot close it: %s (restart recovery will)",
-               static_cast<long long>(id), e.what());
-      setStorageError(e.what());
+    if (reason == EndReason::StorageFull && reserve && reserve->held()) {
+      // The disk is full: the reserve's room is what the closing writes below go into.
+      reserve->release();
+      logInfo("storage: released the %lld-byte reserve to close session %lld",
+              static_cast<long long>(reserve->bytes()), static_cast<long long>(id));
     }
+    closeSession({id, reason, cutShort, frames});
+  }
+
+  // Marks a stopped session queued and queues its job; false (kept in `unclosed`, retried
+  // when space returns, else by restart recovery) when the database refuses.
+  bool closeSession(const ClosingSession& s) {
+    try {
+      storage->finishSession(s.id, s.reason, s.cutShort);
+      storage->enqueueJob(s.id);
+      unclosed.reset();
+      const auto info = storage->session(s.id);
+      logInfo("session %lld stopped (%s%s): %llu frames, %lld samples, %.1f s; queued",
+              static_cast<long long>(s.id), endReasonName(s.reason),
+              s.cutShort ? ", cut short" : "", static_cast<unsigned long long>(s.frames),
+              static_cast<long long>(info ? info->sampleCount : 0), info ? info->duration_s : 0.0);
+      return true;
+    } catch (const StorageError& e) {
+      logError("session %lld: cannot close it: %s (retried when space returns, or at restart)",
+               static_cast<long long>(s.id), e.what());
+      setStorageError(e.what());
+      unclosed = s;
+      return false;
+    }
+  }
+
+  // ---- a full disk (loop thread) ----
+
+  // SQLite refused a write for want of room: stop recording (the session keeps every batch
+  // committed before) and wait in Fault until probeSpace() finds room again.
+  void enterStorageFull(const std::string& error) {
+    if (!machine.storageAvailable()) return;  // already waiting for space
+    logError("storage full: %s; recording stops until space returns", error.c_str());
+    nextSpaceProbe_s = monotonicSeconds() + kSpaceProbeInterval_s;
+    handle(SessionEvent::StorageFailed, "storage full: " + error);
+  }
+
+  // Space has returned when the reserve can be taken again and as much room again is free
+  // beyond it. A real allocation rather than only a free-space figure, because quotas and
+  // root-reserved blocks make statvfs promise room that a write may still not get.
+  bool spaceToRecord(std::string& why) {
+    if (!reserve->take(why)) return false;
+    const int64_t free = freeBytesFor(config.storage.stateDir);
+    if (free >= 0 && free < kMinFreeToRecord_bytes) {
+      why = std::to_string(free / 1024) + " KiB free in " + config.storage.stateDir +
+            " beyond the reserve; recording needs " +
+            std::to_string(kMinFreeToRecord_bytes / 1024) + " KiB";
+      return false;
+    }
+    return true;
+  }
+
+  void probeSpace() {
+    const double now = monotonicSeconds();
+    if (now < nextSpaceProbe_s) return;
+    nextSpaceProbe_s = now + kSpaceProbeInterval_s;
+    std::string why;
+    if (!spaceToRecord(why)) {
+      if (why != lastSpaceShortage) logWarning("storage: still full: %s", why.c_str());
+      lastSpaceShortage = why;
+      return;
+    }
+    lastSpaceShortage.clear();
+    if (unclosed && !closeSession(*unclosed)) return;
+    logInfo("storage: space returned; recording possible again");
+    setStorageError("");
+    handle(SessionEvent::StorageRestored);
+  }
+
+  // New failures of the sample writer: shown in the status; a full disk becomes a fault.
+  void watchWriter() {
+    const SampleWriterStats ws = writer->stats();
+    if (ws.failures == writerFailuresSeen) return;
+    writerFailuresSeen = ws.failures;
+    setStorageError(ws.lastError);
+    if (ws.fullFailures == writerFullFailuresSeen) return;
+    writerFullFailuresSeen = ws.fullFailures;
+    enterStorageFull(ws.lastError);
   }
 
   void setStorageError(const std::string& error) {
@@ -220,9 +324,13 @@ struct Appliance::Impl {
   void tick() {
     if (sessionId != 0 && monotonicSeconds() - sessionStarted_s >= config.session.maxDuration_s)
       handle(SessionEvent::MaxDuration);
-    if (jobs && !stopping) jobs->tick(localMinuteOfDay(), machine.state() == BoxState::Recording);
-    const SampleWriterStats ws = writer->stats();
-    if (ws.failures > 0 && !ws.lastError.empty()) setStorageError(ws.lastError);
+    // A full storage holds the queue too: a job would only fail to store its results and use
+    // up its tries.
+    if (jobs && !stopping)
+      jobs->tick(localMinuteOfDay(),
+                 machine.state() == BoxState::Recording || !machine.storageAvailable());
+    if (writer) watchWriter();
+    if (storage && !machine.storageAvailable()) probeSpace();
     refreshStatus();
   }
 
@@ -243,7 +351,8 @@ struct Appliance::Impl {
 
   void feedWatchdog() {
     const double now = monotonicSeconds();
-    const bool captureOk = capture && capture->healthy(now);
+    // Without a database no capture thread runs: the loop answering is the progress then.
+    const bool captureOk = !capture || capture->healthy(now);
     const bool jobsOk = !jobs || jobs->healthy(now);
     if (captureOk && jobsOk) {
       notifier.watchdog();
@@ -269,14 +378,14 @@ struct Appliance::Impl {
       for (int i = 0; i < 4; ++i) s.leds[i] = levels[i];
     }
     try {
-      s.queue = storage->queueLength();
+      if (storage) s.queue = storage->queueLength();
     } catch (const StorageError& e) {
       s.storageOk = false;
       s.storageError = e.what();
     }
     s.version = kVersion;
     s.uptime_s = monotonicSeconds() - started_s;
-    s.cameraOk = machine.cameraAvailable();
+    s.cameraOk = capture && machine.cameraAvailable();
     s.camera = cameraDescription;
     s.sessionId = sessionId;
     s.sessionElapsed_s = sessionId ? monotonicSeconds() - sessionStarted_s : 0;
@@ -325,7 +434,8 @@ struct Appliance::Impl {
       }
       setLogLevel(parseLogLevel(config.log.level));
       if (jobs) jobs->setSettings(jobSettingsFrom(config));
-      writer->setBatching(config.storage.batchInterval_s, config.storage.batchMaxSamples);
+      if (writer)
+        writer->setBatching(config.storage.batchInterval_s, config.storage.batchMaxSamples);
       if (!restart.empty())
         logWarning("configuration: %s changed but need a restart; kept the running values",
                    restart.c_str());
@@ -344,22 +454,17 @@ struct Appliance::Impl {
     loop.stop();
   }
 
+  bool openStorage();
+  void startJobs();
+  bool startCapture();
   int run();
 };
 
-int Appliance::Impl::run() {
-  setLogLevel(parseLogLevel(config.log.level));
-  logInfo("armcapd %s starting (camera %s, gpio %s, state %s, jobs %s)", kVersion,
-          config.camera.backend.c_str(), config.gpio.backend.c_str(),
-          config.storage.stateDir.c_str(), config.jobs.schedule.c_str());
-
-  // 1. Signals first, blocked before any thread starts so only the signalfd sees them.
-  loop.addSignal(SIGTERM, [this] { shutdown(); });
-  loop.addSignal(SIGINT, [this] { shutdown(); });
-  loop.addSignal(SIGHUP, [this] { reload(); });
-  ::signal(SIGPIPE, SIG_IGN);
-
-  // 2. Storage: without it nothing can be kept, so it is the one fatal failure.
+// Opens the database, recovers from an unclean stop and takes the disk reserve. A database
+// that cannot be opened (corrupt, another application's, a newer armcapd's) is never
+// touched: false, and the box stays up in Fault saying why, so that the clinic sees the
+// fault LED and the dashboard's reason instead of a unit restarting in a loop.
+bool Appliance::Impl::openStorage() {
   try {
     std::filesystem::create_directories(config.storage.stateDir);
     storage = std::make_unique<Storage>(config.databasePath());
@@ -376,38 +481,29 @@ int Appliance::Impl::run() {
     logInfo("database %s (schema %d, %d job(s) queued)", config.databasePath().c_str(),
             storage->schemaVersion(), storage->queueLength());
   } catch (const std::exception& e) {
-    logError("storage: %s", e.what());
-    notifier.status(std::string("cannot open the database: ") + e.what());
-    return 1;
+    writer.reset();
+    storage.reset();
+    logError("storage: %s; staying up in fault, the file is left as it is", e.what());
+    setStorageError(e.what());
+    // No camera is opened without a database: its "not opened yet" would only bury the reason.
+    machine = SessionMachine(true);
+    machine.handle(SessionEvent::StorageFailed, std::string("database refused: ") + e.what());
+    cameraDescription = "not opened (no usable database)";
+    return false;
   }
-
-  // 3. Pipeline settings (the same file's [pipeline], [markers], ... sections).
-  try {
-    pipeline = pipelineSettingsFrom(configPath, config);
-  } catch (const std::exception& e) {
-    logError("%s", e.what());
-    return 1;
+  reserve =
+      std::make_unique<DiskReserve>(config.storage.stateDir + "/armcap.reserve", kReserveBytes);
+  std::string why;
+  if (!spaceToRecord(why)) {
+    logError("storage full at start: %s; recording waits until space returns", why.c_str());
+    lastSpaceShortage = why;
+    machine.handle(SessionEvent::StorageFailed, "storage full: " + why);
   }
+  return true;
+}
 
-  // 4. Button and LEDs: a problem is logged and the box runs without them.
-  {
-    auto made = hal::createGpio(gpioConfigFrom(config.gpio));
-    if (!made) {
-      logError("gpio: %s; running without button and LEDs", made.status().message().c_str());
-    } else {
-      gpio = std::move(made.value());
-      const hal::Status opened = gpio->open();
-      if (!opened) {
-        logError("gpio: %s; running without button and LEDs", opened.message().c_str());
-        gpio.reset();
-      } else {
-        logInfo("gpio: %s", gpio->describe().c_str());
-        if (gpio->eventFd() >= 0) loop.addReadable(gpio->eventFd(), [this] { renderLeds(); });
-      }
-    }
-  }
-
-  // 5. The job thread (low priority) with the trajectory stage.
+// 5. The job thread (low priority) with the trajectory stage.
+void Appliance::Impl::startJobs() {
   jobs = std::make_unique<JobRunner>(
       config.databasePath(), jobSettingsFrom(config),
       [this](const SessionInfo& s, const std::vector<SampleRow>& rows,
@@ -435,8 +531,11 @@ int Appliance::Impl::run() {
                      job.tries, jobStateName(job.state), outcome.error.c_str());
         loop.post([this] { handle(SessionEvent::JobFinished); });
       });
+}
 
-  // 6. The capture thread; READY=1 follows its first word on the camera (up or missing).
+// 6. The capture thread; READY=1 follows its first word on the camera (up or missing).
+// False when the simulated camera's scene cannot be built (a configuration error).
+bool Appliance::Impl::startCapture() {
   const CameraSettings cameraSettings = cameraSettingsFrom(config.camera);
   std::shared_ptr<const ProtocolScene> truthScene;
   if (config.camera.backend == "sim") {
@@ -444,7 +543,7 @@ int Appliance::Impl::run() {
       truthScene = makeProtocolScene(cameraSettings.sim);  // same settings: the camera's scene
     } catch (const std::exception& e) {
       logError("camera: %s", e.what());
-      return 1;
+      return false;
     }
   }
   CaptureSettings cs;
@@ -491,6 +590,58 @@ int Appliance::Impl::run() {
                                           },
                                           *writer, cs, callbacks);
   capture->start();
+  return true;
+}
+
+int Appliance::Impl::run() {
+  setLogLevel(parseLogLevel(config.log.level));
+  logInfo("armcapd %s starting (camera %s, gpio %s, state %s, jobs %s)", kVersion,
+          config.camera.backend.c_str(), config.gpio.backend.c_str(),
+          config.storage.stateDir.c_str(), config.jobs.schedule.c_str());
+
+  // 1. Signals first, blocked before any thread starts so only the signalfd sees them.
+  loop.addSignal(SIGTERM, [this] { shutdown(); });
+  loop.addSignal(SIGINT, [this] { shutdown(); });
+  loop.addSignal(SIGHUP, [this] { reload(); });
+  ::signal(SIGPIPE, SIG_IGN);
+
+  // 2. Storage; without a usable database the box runs on in Fault, with no threads.
+  const bool haveStorage = openStorage();
+
+  // 3. Pipeline settings (the same file's [pipeline], [markers], ... sections).
+  try {
+    pipeline = pipelineSettingsFrom(configPath, config);
+  } catch (const std::exception& e) {
+    logError("%s", e.what());
+    return 1;
+  }
+
+  // 4. Button and LEDs: a problem is logged and the box runs without them.
+  {
+    auto made = hal::createGpio(gpioConfigFrom(config.gpio));
+    if (!made) {
+      logError("gpio: %s; running without button and LEDs", made.status().message().c_str());
+    } else {
+      gpio = std::move(made.value());
+      const hal::Status opened = gpio->open();
+      if (!opened) {
+        logError("gpio: %s; running without button and LEDs", opened.message().c_str());
+        gpio.reset();
+      } else {
+        logInfo("gpio: %s", gpio->describe().c_str());
+        if (gpio->eventFd() >= 0) loop.addReadable(gpio->eventFd(), [this] { renderLeds(); });
+      }
+    }
+  }
+
+  // 5.-6. Without a database there is nothing to process or record: READY=1 says so at once
+  // (posted, so that it follows the REST API's start, the loop's first command).
+  if (!haveStorage) {
+    loop.post([this] { becomeReady(); });
+  } else {
+    startJobs();
+    if (!startCapture()) return 1;
+  }
 
   // 7. Timers: the scheduler tick, the LEDs (4 Hz blink needs 8 Hz), the watchdog.
   loop.addTimer(0.5, true, [this] { tick(); });
@@ -501,7 +652,7 @@ int Appliance::Impl::run() {
   const int rc = loop.run();
 
   // Tear down in reverse.
-  capture->stop();
+  if (capture) capture->stop();
   jobs.reset();  // cancels a running job: it is requeued
   writer.reset();
   if (gpio) {
@@ -538,6 +689,12 @@ void Appliance::requestStop(std::function<void(const SessionReply&)> reply) {
 void Appliance::requestProcess(int64_t sessionId, std::function<void(const SessionReply&)> reply) {
   impl_->loop.post([this, sessionId, reply] {
     SessionReply answer;
+    if (!impl_->storage) {  // the database was refused at start
+      answer.unavailable = true;
+      answer.reason = impl_->machine.faultReason();
+      if (reply) reply(answer);
+      return;
+    }
     try {
       const auto session = impl_->storage->session(sessionId);
       if (!session) {

@@ -31,6 +31,10 @@ const char* sessionEventName(SessionEvent event) {
       return "camera lost";
     case SessionEvent::CameraRestored:
       return "camera restored";
+    case SessionEvent::StorageFailed:
+      return "storage failed";
+    case SessionEvent::StorageRestored:
+      return "storage restored";
     case SessionEvent::JobStarted:
       return "job started";
     case SessionEvent::JobFinished:
@@ -41,10 +45,17 @@ const char* sessionEventName(SessionEvent event) {
   return "?";
 }
 
+namespace {
+std::string joined(const std::string& a, const std::string& b) {
+  if (a.empty() || b.empty()) return a + b;
+  return a + "; " + b;
+}
+}  // namespace
+
 SessionMachine::SessionMachine(bool cameraAvailable, std::string faultReason)
     : state_(cameraAvailable ? BoxState::Idle : BoxState::Fault),
-      cameraAvailable_(cameraAvailable),
-      faultReason_(cameraAvailable ? "" : std::move(faultReason)) {}
+      cameraFault_(cameraAvailable ? "" : std::move(faultReason)),
+      faultReason_(cameraFault_) {}
 
 Transition SessionMachine::stay(const std::string& rejection) const {
   Transition t;
@@ -56,67 +67,73 @@ Transition SessionMachine::stay(const std::string& rejection) const {
 
 Transition SessionMachine::to(BoxState next) {
   state_ = next;
-  if (next != BoxState::Fault) faultReason_.clear();
   Transition t;
   t.next = next;
   return t;
+}
+
+Transition SessionMachine::startRecording(bool cancelJob) {
+  Transition t = to(BoxState::Recording);
+  t.startSession = true;
+  t.cancelJob = cancelJob;
+  return t;
+}
+
+Transition SessionMachine::stopRecording(BoxState next, EndReason reason, bool cutShort) {
+  Transition t = to(next);
+  t.stopSession = true;
+  t.endReason = reason;
+  t.cutShort = cutShort;
+  return t;
+}
+
+Transition SessionMachine::leaveFaultIfCleared() {
+  if (!cameraFault_.empty() || !storageFault_.empty()) return stay("");
+  return to(jobRunning_ ? BoxState::Processing : BoxState::Idle);
 }
 
 Transition SessionMachine::handle(SessionEvent event, const std::string& detail) {
   // Facts every state remembers, whatever the transition.
   if (event == SessionEvent::JobStarted) jobRunning_ = true;
   if (event == SessionEvent::JobFinished) jobRunning_ = false;
-  if (event == SessionEvent::CameraRestored) cameraAvailable_ = true;
-  if (event == SessionEvent::CameraLost) cameraAvailable_ = false;
-  const std::string lostReason = detail.empty() ? "camera lost" : detail;
+  if (event == SessionEvent::CameraRestored) cameraFault_.clear();
+  if (event == SessionEvent::CameraLost) cameraFault_ = detail.empty() ? "camera lost" : detail;
+  if (event == SessionEvent::StorageRestored) storageFault_.clear();
+  if (event == SessionEvent::StorageFailed)
+    storageFault_ = detail.empty() ? "storage failed" : detail;
+  faultReason_ = joined(storageFault_, cameraFault_);
+  const bool faultEvent = event == SessionEvent::CameraLost || event == SessionEvent::StorageFailed;
 
   switch (state_) {
     case BoxState::Idle:
       switch (event) {
         case SessionEvent::ButtonPress:
-        case SessionEvent::StartRequest: {
-          Transition t = to(BoxState::Recording);
-          t.startSession = true;
-          return t;
-        }
+        case SessionEvent::StartRequest:
+          return startRecording(false);
         case SessionEvent::StopRequest:
           return stay("not recording");
         case SessionEvent::JobStarted:
           return to(BoxState::Processing);
-        case SessionEvent::CameraLost: {
-          Transition t = to(BoxState::Fault);
-          faultReason_ = lostReason;
-          return t;
-        }
         default:
-          return stay("");
+          return faultEvent ? to(BoxState::Fault) : stay("");
       }
 
     case BoxState::Recording:
       switch (event) {
         case SessionEvent::ButtonPress:
+          return stopRecording(BoxState::Idle, EndReason::Button, false);
         case SessionEvent::StopRequest:
+          return stopRecording(BoxState::Idle, EndReason::Api, false);
         case SessionEvent::MaxDuration:
-        case SessionEvent::Shutdown: {
-          Transition t = to(BoxState::Idle);
-          t.stopSession = true;
-          t.endReason = event == SessionEvent::ButtonPress   ? EndReason::Button
-                        : event == SessionEvent::StopRequest ? EndReason::Api
-                        : event == SessionEvent::MaxDuration ? EndReason::MaxDuration
-                                                             : EndReason::Shutdown;
-          t.cutShort = event == SessionEvent::Shutdown;
-          return t;
-        }
+          return stopRecording(BoxState::Idle, EndReason::MaxDuration, false);
+        case SessionEvent::Shutdown:
+          return stopRecording(BoxState::Idle, EndReason::Shutdown, true);
         case SessionEvent::StartRequest:
           return stay("already recording");
-        case SessionEvent::CameraLost: {
-          Transition t = to(BoxState::Fault);
-          faultReason_ = lostReason;
-          t.stopSession = true;
-          t.endReason = EndReason::CameraLost;
-          t.cutShort = true;
-          return t;
-        }
+        case SessionEvent::CameraLost:
+          return stopRecording(BoxState::Fault, EndReason::CameraLost, true);
+        case SessionEvent::StorageFailed:
+          return stopRecording(BoxState::Fault, EndReason::StorageFull, true);
         default:
           return stay("");
       }
@@ -124,37 +141,27 @@ Transition SessionMachine::handle(SessionEvent event, const std::string& detail)
     case BoxState::Processing:
       switch (event) {
         case SessionEvent::ButtonPress:
-        case SessionEvent::StartRequest: {
-          Transition t = to(BoxState::Recording);
-          t.startSession = true;
-          t.cancelJob = true;
-          return t;
-        }
+        case SessionEvent::StartRequest:
+          return startRecording(true);
         case SessionEvent::StopRequest:
           return stay("not recording");
         case SessionEvent::JobFinished:
           return to(BoxState::Idle);
-        case SessionEvent::CameraLost: {
-          Transition t = to(BoxState::Fault);
-          faultReason_ = lostReason;
-          return t;
-        }
         default:
-          return stay("");
+          return faultEvent ? to(BoxState::Fault) : stay("");
       }
 
     case BoxState::Fault:
       switch (event) {
         case SessionEvent::ButtonPress:
         case SessionEvent::StartRequest:
-          return stay("camera unavailable: " + faultReason_);
+          return stay(joined(storageFault_,
+                             cameraFault_.empty() ? "" : "camera unavailable: " + cameraFault_));
         case SessionEvent::StopRequest:
           return stay("not recording");
         case SessionEvent::CameraRestored:
-          return to(jobRunning_ ? BoxState::Processing : BoxState::Idle);
-        case SessionEvent::CameraLost:
-          faultReason_ = lostReason;
-          return stay("");
+        case SessionEvent::StorageRestored:
+          return leaveFaultIfCleared();
         default:
           return stay("");
       }

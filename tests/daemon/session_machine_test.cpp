@@ -82,6 +82,15 @@ TEST(SessionMachine, IdleRows) {
     EXPECT_FALSE(t.stopSession);
     EXPECT_EQ(m.faultReason(), "camera unplugged");
   }
+  {  // the disk filled while nothing recorded: no start until space returns
+    auto m = machineIn(S::Idle);
+    const Transition t = m.handle(E::StorageFailed, "storage full: database or disk is full");
+    EXPECT_EQ(t.next, S::Fault);
+    EXPECT_FALSE(t.stopSession);
+    EXPECT_FALSE(m.storageAvailable());
+    EXPECT_TRUE(m.cameraAvailable());
+    EXPECT_EQ(m.faultReason(), "storage full: database or disk is full");
+  }
   {
     auto m = machineIn(S::Idle);
     EXPECT_EQ(m.handle(E::MaxDuration).next, S::Idle);
@@ -119,6 +128,20 @@ TEST(SessionMachine, RecordingRows) {
     EXPECT_EQ(m.faultReason(), "camera unplugged");
     EXPECT_FALSE(m.cameraAvailable());
   }
+  {  // the disk filled mid-session: closed, kept as far as committed, marked cut short
+    auto m = machineIn(S::Recording);
+    expectStop(m.handle(E::StorageFailed, "storage full: database or disk is full"), S::Fault,
+               EndReason::StorageFull, true);
+    EXPECT_EQ(m.faultReason(), "storage full: database or disk is full");
+    EXPECT_FALSE(m.storageAvailable());
+    EXPECT_TRUE(m.cameraAvailable());
+  }
+  {  // a restored camera or storage while recording changes nothing
+    auto m = machineIn(S::Recording);
+    EXPECT_FALSE(m.handle(E::StorageRestored).stopSession);
+    EXPECT_FALSE(m.handle(E::CameraRestored).stopSession);
+    EXPECT_EQ(m.state(), S::Recording);
+  }
 }
 
 TEST(SessionMachine, ProcessingRows) {
@@ -144,6 +167,14 @@ TEST(SessionMachine, ProcessingRows) {
     EXPECT_EQ(t.next, S::Fault);
     EXPECT_FALSE(t.cancelJob);  // the job goes on
     EXPECT_TRUE(m.jobRunning());
+  }
+  {
+    auto m = machineIn(S::Processing);
+    const Transition t = m.handle(E::StorageFailed, "storage full: x");
+    EXPECT_EQ(t.next, S::Fault);
+    EXPECT_FALSE(t.cancelJob);
+    EXPECT_TRUE(m.jobRunning());
+    EXPECT_EQ(m.handle(E::StorageRestored).next, S::Processing);  // the job still runs
   }
 }
 
@@ -182,6 +213,56 @@ TEST(SessionMachine, FaultRows) {
   }
 }
 
+TEST(SessionMachine, StorageFaultRows) {
+  const std::string full = "storage full: database or disk is full";
+  {  // a press while the disk is full: refused with the storage's reason
+    auto m = machineIn(S::Idle);
+    m.handle(E::StorageFailed, full);
+    expectRejected(m, E::ButtonPress, full);
+    expectRejected(m, E::StartRequest, full);
+    expectRejected(m, E::StopRequest, "not recording");
+  }
+  {  // space returns: idle again
+    auto m = machineIn(S::Idle);
+    m.handle(E::StorageFailed, full);
+    const Transition t = m.handle(E::StorageRestored);
+    EXPECT_EQ(t.next, S::Idle);
+    EXPECT_FALSE(t.startSession || t.stopSession);
+    EXPECT_EQ(m.faultReason(), "");
+  }
+  {  // a job that started during the storage fault shows once space returns
+    auto m = machineIn(S::Idle);
+    m.handle(E::StorageFailed, full);
+    EXPECT_EQ(m.handle(E::JobStarted).next, S::Fault);
+    EXPECT_EQ(m.handle(E::StorageRestored).next, S::Processing);
+  }
+  {  // camera and storage both down: both reasons; Fault until both are fine again
+    auto m = machineIn(S::Fault);  // camera unplugged
+    EXPECT_EQ(m.handle(E::StorageFailed, full).next, S::Fault);
+    EXPECT_EQ(m.faultReason(), full + "; camera unplugged");
+    expectRejected(m, E::ButtonPress, full + "; camera unavailable: camera unplugged");
+    EXPECT_EQ(m.handle(E::StorageRestored).next, S::Fault);
+    EXPECT_EQ(m.faultReason(), "camera unplugged");
+    expectRejected(m, E::StartRequest, "camera unavailable: camera unplugged");
+    m.handle(E::StorageFailed, full);
+    EXPECT_EQ(m.handle(E::CameraRestored).next, S::Fault);
+    EXPECT_EQ(m.faultReason(), full);
+    EXPECT_EQ(m.handle(E::StorageRestored).next, S::Idle);
+  }
+  {  // a database refused at start is never restored: the camera coming up does not clear it
+    auto m = SessionMachine(false, "camera not opened yet");
+    m.handle(E::StorageFailed, "database refused: file is not a database");
+    EXPECT_EQ(m.handle(E::CameraRestored).next, S::Fault);
+    expectRejected(m, E::ButtonPress, "database refused: file is not a database");
+  }
+  {  // the newest storage reason is the one shown
+    auto m = machineIn(S::Idle);
+    m.handle(E::StorageFailed, full);
+    m.handle(E::StorageFailed, "storage full: again");
+    EXPECT_EQ(m.faultReason(), "storage full: again");
+  }
+}
+
 TEST(SessionMachine, LateEventsAreIgnored) {
   // A MaxDuration timer that fires after the session was stopped by hand changes nothing.
   auto m = machineIn(S::Recording);
@@ -190,8 +271,9 @@ TEST(SessionMachine, LateEventsAreIgnored) {
   EXPECT_TRUE(t.accepted);
   EXPECT_EQ(t.next, S::Idle);
   EXPECT_FALSE(t.stopSession);
-  // CameraRestored while Idle is a no-op.
+  // CameraRestored and StorageRestored while Idle are no-ops.
   EXPECT_EQ(m.handle(E::CameraRestored).next, S::Idle);
+  EXPECT_EQ(m.handle(E::StorageRestored).next, S::Idle);
 }
 
 TEST(SessionMachine, FullDayScenario) {

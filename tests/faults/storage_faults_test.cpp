@@ -6,9 +6,12 @@
 
 #include <gtest/gtest.h>
 #include <sqlite3.h>
+#include <nlohmann/json.hpp>
 
 #include <sys/mount.h>
 
+#include <cerrno>
+#include <cstring>
 #include <random>
 
 using namespace armcap::daemon;
@@ -35,35 +38,90 @@ long long fillDisk(const fs::path& path) {
 struct TinyFilesystem {
   fs::path dir;
   bool mounted = false;
+  std::string error;  ///< why not, when not mounted
   TinyFilesystem(const fs::path& where, int size_kB) : dir(where) {
     fs::create_directories(dir);
     const std::string options = "size=" + std::to_string(size_kB) + "k";
     mounted = ::mount("tmpfs", dir.c_str(), "tmpfs", 0, options.c_str()) == 0;
+    if (!mounted) error = std::strerror(errno);
   }
   ~TinyFilesystem() {
     if (mounted) ::umount2(dir.c_str(), MNT_DETACH);
   }
 };
 
-// The daemon must refuse a database it did not write: one clear log line, a non-zero exit
-// (storage is the one fatal failure at start, appliance.cpp) and the file's bytes unchanged.
-void expectRefusedUnchanged(FaultDaemon& daemon, const std::string& expectedMessage) {
+nlohmann::json statusOf(FaultDaemon& daemon) {
+  const auto answer = daemon.get("/api/v1/status");
+  if (answer.first != 200) return nlohmann::json::object();
+  return nlohmann::json::parse(answer.second, nullptr, false);
+}
+
+// Polls /api/v1/status until its "state" is `state` or timeout_s passes.
+bool waitForState(FaultDaemon& daemon, const std::string& state, double timeout_s) {
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::duration<double>(timeout_s);
+  while (std::chrono::steady_clock::now() < deadline) {
+    const nlohmann::json status = statusOf(daemon);
+    if (status.is_object() && status.value("state", "") == state) return true;
+    pause_s(0.1);
+  }
+  return false;
+}
+
+// The daemon must refuse a database it did not write, and stay up to say so: READY=1, the
+// watchdog fed, /healthz 200, /api/v1/status in fault with the reason, the fault LED, every
+// session refused, the endpoints that need the database 503 with a JSON error; and the
+// file's bytes unchanged, no journal or WAL beside it.
+void expectUpInFaultUnchanged(FaultDaemon& daemon, const std::string& expectedMessage) {
   const std::string before = slurp(daemon.database());
   ASSERT_FALSE(before.empty());
+  daemon.watchdogUsec = "1000000";  // fed every 0.5 s
   daemon.start();
-  const int code = daemon.waitExit(20);
-  EXPECT_NE(code, -1) << "armcapd kept running on a database it cannot use\n" << daemon.log();
-  EXPECT_NE(code, 0);
+  ASSERT_NE(daemon.waitNotify("READY=1", 30), "") << daemon.log();
+  ASSERT_TRUE(daemon.running()) << "armcapd exited on a database it cannot use\n" << daemon.log();
+  EXPECT_GE(daemon.countNotify("WATCHDOG=1", 2.0), 2) << daemon.log();
+  EXPECT_EQ(daemon.get("/healthz").first, 200);
+
+  const nlohmann::json status = statusOf(daemon);
+  EXPECT_EQ(status.value("state", ""), "fault") << status.dump();
+  const std::string fault = status.value("fault", "");
+  EXPECT_EQ(fault.rfind("database refused: ", 0), 0u) << fault;
+  EXPECT_NE(fault.find(expectedMessage), std::string::npos) << fault;
+  EXPECT_NE(fault.find(daemon.database()), std::string::npos) << fault;
+  EXPECT_FALSE(status.value("/storage/ok"_json_pointer, true)) << status.dump();
+  EXPECT_TRUE(daemon.ledSeen("fault")) << daemon.leds();
+  EXPECT_EQ(daemon.leds().find("recording=1"), std::string::npos) << daemon.leds();
+
+  // Sessions are refused, by the button and by the API (409 with the reason).
+  daemon.press();
+  const auto start = daemon.get("/api/v1/sessions/start", true);
+  EXPECT_EQ(start.first, 409) << start.second;
+  EXPECT_NE(start.second.find("database refused"), std::string::npos) << start.second;
+  EXPECT_EQ(statusOf(daemon).value("state", ""), "fault");
+  // What needs the database answers 503 with a JSON error, and the daemon stays up.
+  for (const char* path : {"/api/v1/sessions", "/api/v1/sessions/1"}) {
+    const auto answer = daemon.get(path);
+    EXPECT_EQ(answer.first, 503) << path << ": " << answer.second;
+    const nlohmann::json body = nlohmann::json::parse(answer.second, nullptr, false);
+    EXPECT_TRUE(body.is_object() && body.contains("error") && body.contains("detail"))
+        << path << ": " << answer.second;
+  }
+  const auto process = daemon.get("/api/v1/sessions/1/process", true);
+  EXPECT_EQ(process.first, 503) << process.second;
+  EXPECT_TRUE(daemon.running()) << daemon.log();
+
+  EXPECT_EQ(daemon.terminate(), 0) << daemon.log();
   const std::string log = daemon.log();
   EXPECT_NE(log.find("storage: "), std::string::npos) << log;
   EXPECT_NE(log.find(expectedMessage), std::string::npos) << log;
   EXPECT_EQ(slurp(daemon.database()), before) << "the database file was modified";
+  for (const char* suffix : {"-wal", "-shm", "-journal"})
+    EXPECT_FALSE(fs::exists(daemon.database() + suffix)) << suffix << " created beside it";
 }
 
 }  // namespace
 
 // Expectation: random bytes where armcap.db should be are refused with SQLite's "file is not
-// a database" and never overwritten.
+// a database" and never overwritten; the daemon stays up in fault.
 TEST(StorageFaults, RandomBytesDatabaseIsRefusedAndKept) {
   FaultDaemon daemon("randombytes");
   fs::create_directories(daemon.stateDir);
@@ -71,11 +129,12 @@ TEST(StorageFaults, RandomBytesDatabaseIsRefusedAndKept) {
   std::string bytes(64 * 1024, '\0');
   for (char& c : bytes) c = static_cast<char>(random() & 0xff);
   std::ofstream(daemon.database(), std::ios::binary) << bytes;
-  expectRefusedUnchanged(daemon, "file is not a database");
+  expectUpInFaultUnchanged(daemon, "file is not a database");
 }
 
 // Expectation: a valid SQLite file of another application (its own tables, user_version 0)
 // is refused as foreign; no armcap table is added to it and WAL mode is not switched on.
+// The daemon stays up in fault.
 TEST(StorageFaults, ForeignSqliteDatabaseIsRefusedAndKept) {
   FaultDaemon daemon("foreign");
   fs::create_directories(daemon.stateDir);
@@ -87,11 +146,12 @@ TEST(StorageFaults, ForeignSqliteDatabaseIsRefusedAndKept) {
                          nullptr, nullptr, nullptr),
             SQLITE_OK);
   sqlite3_close(db);
-  expectRefusedUnchanged(daemon, "not an armcap database");
+  expectUpInFaultUnchanged(daemon, "not an armcap database");
 }
 
 // Expectation: a database written by a newer armcapd (user_version above this build's) is
 // refused with "upgrade armcapd" and left byte for byte as it was (not even WAL switched on).
+// The daemon stays up in fault.
 TEST(StorageFaults, NewerSchemaVersionIsRefusedAndKept) {
   FaultDaemon daemon("newer");
   fs::create_directories(daemon.stateDir);
@@ -104,71 +164,86 @@ TEST(StorageFaults, NewerSchemaVersionIsRefusedAndKept) {
                            std::to_string(Storage::currentSchemaVersion() + 5) + ";";
   ASSERT_EQ(sqlite3_exec(db, bump.c_str(), nullptr, nullptr, nullptr), SQLITE_OK);
   sqlite3_close(db);
-  expectRefusedUnchanged(daemon, "upgrade armcapd");
+  expectUpInFaultUnchanged(daemon, "upgrade armcapd");
 }
 
 // Expectation (issue 9): with an unusable database the daemon stays up in fault state
-// (healthz 200, /api/v1/status "fault" with the reason) rather than exiting.
-// DISABLED: armcapd exits 1 at start when the database cannot be opened (appliance.cpp,
-// "2. Storage: ... the one fatal failure"); the API, GPIO and status all need a Storage, so
-// running without one is a larger change than this issue's time allowed.
-TEST(StorageFaults, DISABLED_UnusableDatabaseLeavesTheDaemonUpInFault) {
+// rather than exiting (systemd would restart it in a loop, the LEDs would go dark and the
+// dashboard would not say why), and it never writes to the file.
+TEST(StorageFaults, UnusableDatabaseLeavesTheDaemonUpInFault) {
   FaultDaemon daemon("faultup");
   fs::create_directories(daemon.stateDir);
   std::ofstream(daemon.database(), std::ios::binary) << std::string(8192, 'x');
-  daemon.start();
-  pause_s(3);
-  ASSERT_TRUE(daemon.running()) << daemon.log();
-  EXPECT_EQ(daemon.get("/healthz").first, 200);
-  const auto status = daemon.get("/api/v1/status");
-  EXPECT_NE(status.second.find("\"fault\""), std::string::npos) << status.second;
+  expectUpInFaultUnchanged(daemon, "file is not a database");
 }
 
-// Expectation: the disk fills while recording. The session is closed and kept up to the last
-// good batch, the fault LED is lit and /api/v1/status names the full storage, a press does
-// not start a session until space returns, and the database stays intact.
-// DISABLED (measured on a 4 MB tmpfs filled with a file): /api/v1/status does carry SQLite's
-// "database or disk is full" under storage.error, but the session stays in state recording
-// (the capture thread keeps feeding a writer whose batches fail), no fault LED, and a press
-// then just stops it. Needs a storage-full event in SessionMachine (stop the session cut
-// short, fault until a write succeeds again) and an EndReason for it: more than the time left.
-TEST(StorageFaults, DISABLED_DiskFullWhileRecording) {
+// Expectation: the disk fills while recording. The session is closed (storage_full, cut
+// short) and kept up to the last good batch, the fault LED is lit and /api/v1/status names
+// the full storage, a press or POST start does not start a session until space returns, and
+// the database stays intact. Needs a small filesystem: a 4 MiB tmpfs, which needs root (or
+// CAP_SYS_ADMIN); without it the test skips, and tests/daemon/storage_test.cpp's
+// SampleWriterOnAFullDiskKeepsEveryCommittedBatch proves the writer's part with SQLite's
+// page limit instead.
+TEST(StorageFaults, DiskFullWhileRecording) {
   FaultDaemon daemon("diskfull");
   daemon.schedule = windowFarFromNow();
   TinyFilesystem tiny(daemon.stateDir, 4096);
-  if (!tiny.mounted) GTEST_SKIP() << "cannot mount a tmpfs here (not root?)";
+  if (!tiny.mounted)
+    GTEST_SKIP() << "cannot mount a 4 MiB tmpfs (" << tiny.error << "): needs root";
   daemon.start();
   ASSERT_NE(daemon.waitNotify("READY=1"), "") << daemon.log();
   daemon.press();
-  ASSERT_TRUE(waitForDb(daemon.database(), 10, [](Storage& s) { return s.sampleCount(1) > 30; }))
+  ASSERT_TRUE(waitForDb(daemon.database(), 20, [](Storage& s) { return s.sampleCount(1) > 30; }))
       << daemon.log();
   const fs::path filler = fs::path(daemon.stateDir) / "filler";
   ASSERT_GT(fillDisk(filler), 0);
   const int64_t beforeFull = Storage(daemon.database()).sampleCount(1);
 
-  // The writer's next batches fail: the session must end by itself.
-  const bool closed = waitForDb(daemon.database(), 15, [](Storage& s) {
+  // The writer's next batches fail: the session must end by itself, closed and queued.
+  const bool closed = waitForDb(daemon.database(), 20, [](Storage& s) {
     return s.session(1) && s.session(1)->state != SessionState::Recording;
   });
-  EXPECT_TRUE(closed) << "the session keeps recording into a full disk\n" << daemon.log();
+  ASSERT_TRUE(closed) << "the session keeps recording into a full disk\n" << daemon.log();
+  ASSERT_TRUE(waitForState(daemon, "fault", 10)) << statusOf(daemon).dump() << daemon.log();
   EXPECT_TRUE(daemon.ledSeen("fault")) << daemon.leds();
-  const auto status = daemon.get("/api/v1/status");
-  EXPECT_NE(status.second.find("full"), std::string::npos) << status.second;
+  const nlohmann::json status = statusOf(daemon);
+  const std::string fault = status.value("fault", "");
+  EXPECT_EQ(fault.rfind("storage full: ", 0), 0u) << status.dump();
+  EXPECT_NE(fault.find("database or disk is full"), std::string::npos) << status.dump();
+  EXPECT_TRUE(status.contains("session") && status["session"].is_null()) << status.dump();
   {
     Storage storage(daemon.database());
     EXPECT_EQ(storage.integrityCheck(), "ok");
-    EXPECT_GE(storage.sampleCount(1), beforeFull) << "committed samples were lost";
+    const auto session = storage.session(1);
+    ASSERT_TRUE(session.has_value());
+    EXPECT_EQ(session->state, SessionState::Queued);
+    EXPECT_EQ(session->endReason, EndReason::StorageFull);
+    EXPECT_TRUE(session->cutShort);
+    EXPECT_GE(session->sampleCount, beforeFull) << "committed samples were lost";
+    EXPECT_GT(session->duration_s, 0.5);
+    const auto job = storage.jobForSession(1);
+    ASSERT_TRUE(job.has_value());
+    EXPECT_EQ(job->state, JobState::Queued);
   }
-  daemon.press();  // refused while the disk is full
-  pause_s(1.0);
+  // Refused while the disk is full: the button and the API (409 with the reason).
+  daemon.press();
+  const auto start = daemon.get("/api/v1/sessions/start", true);
+  EXPECT_EQ(start.first, 409) << start.second;
+  EXPECT_NE(start.second.find("storage full"), std::string::npos) << start.second;
+  // ... and it stays so past the space probe's 2 s period: the room the reserve gave back
+  // is not mistaken for space returned.
+  EXPECT_FALSE(waitForState(daemon, "idle", 4.5)) << daemon.log();
   EXPECT_FALSE(Storage(daemon.database()).session(2).has_value()) << daemon.log();
 
-  // Space returns: recording starts again.
+  // Space returns: the box goes idle by itself and records again.
   fs::remove(filler);
-  pause_s(2.0);
+  ASSERT_TRUE(waitForState(daemon, "idle", 15)) << statusOf(daemon).dump() << daemon.log();
+  EXPECT_TRUE(statusOf(daemon).value("/storage/ok"_json_pointer, false));
   daemon.press();
-  EXPECT_TRUE(waitForDb(daemon.database(), 10, [](Storage& s) { return s.sampleCount(2) > 10; }))
+  EXPECT_TRUE(waitForDb(daemon.database(), 20, [](Storage& s) { return s.sampleCount(2) > 10; }))
       << daemon.log();
   EXPECT_EQ(daemon.terminate(), 0) << daemon.log();
-  EXPECT_EQ(Storage(daemon.database()).integrityCheck(), "ok");
+  Storage storage(daemon.database());
+  EXPECT_EQ(storage.integrityCheck(), "ok");
+  EXPECT_GE(storage.sampleCount(1), beforeFull);
 }

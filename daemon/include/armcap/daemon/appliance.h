@@ -36,6 +36,8 @@ struct SessionReply {
   bool accepted = false;
   std::string reason;  ///< when refused
   int64_t sessionId = 0;
+  /// Refused because the daemon runs without a database (it refused the file): REST 503.
+  bool unavailable = false;
 };
 
 /// The daemon. Init in order in run(), tear down in reverse (house style, after chrony).

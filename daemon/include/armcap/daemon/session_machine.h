@@ -12,15 +12,17 @@ enum class BoxState { Idle, Recording, Processing, Fault };
 const char* boxStateName(BoxState state);
 
 enum class SessionEvent {
-  ButtonPress,     ///< the start/stop button (toggles)
-  StartRequest,    ///< POST /api/v1/sessions/start
-  StopRequest,     ///< POST /api/v1/sessions/stop
-  MaxDuration,     ///< [session] max_duration_s reached
-  CameraLost,      ///< the capture thread lost (or could not open) the camera
-  CameraRestored,  ///< the capture thread streams again
-  JobStarted,      ///< the job thread began processing a session
-  JobFinished,     ///< ... and ended (done, failed or cancelled)
-  Shutdown,        ///< SIGTERM
+  ButtonPress,      ///< the start/stop button (toggles)
+  StartRequest,     ///< POST /api/v1/sessions/start
+  StopRequest,      ///< POST /api/v1/sessions/stop
+  MaxDuration,      ///< [session] max_duration_s reached
+  CameraLost,       ///< the capture thread lost (or could not open) the camera
+  CameraRestored,   ///< the capture thread streams again
+  StorageFailed,    ///< the database cannot take samples: the disk is full, or it was refused
+  StorageRestored,  ///< space returned (the appliance's probe write succeeded)
+  JobStarted,       ///< the job thread began processing a session
+  JobFinished,      ///< ... and ended (done, failed or cancelled)
+  Shutdown,         ///< SIGTERM
 };
 const char* sessionEventName(SessionEvent event);
 
@@ -38,30 +40,37 @@ struct Transition {
 
 /// The table below is the whole behaviour; tests/daemon/session_machine_test.cpp checks it
 /// row by row. Processing means "a job runs and nothing records"; Fault means "cannot record"
-/// (camera missing or lost) whatever else happens. A job may run in Idle or Fault but never
-/// while Recording: the scheduler does not start one then, and a press during Processing
-/// cancels the job (it is requeued without using a try) so the patient does not wait.
+/// whatever else happens, for as long as the camera is missing or lost, or the storage has
+/// failed (disk full, database refused); the box leaves Fault only once both are fine again.
+/// A job may run in Idle or Fault but never while Recording: the scheduler does not start
+/// one then, and a press during Processing cancels the job (it is requeued without using a
+/// try) so the patient does not wait.
 ///
 ///   state       event                      next         action
 ///   ----------  -------------------------  -----------  -------------------------------
 ///   Idle        ButtonPress, StartRequest  Recording    start session
 ///   Idle        StopRequest                Idle         reject "not recording"
 ///   Idle        JobStarted                 Processing
-///   Idle        CameraLost                 Fault
+///   Idle        CameraLost, StorageFailed  Fault
 ///   Recording   ButtonPress                Idle         stop session (button)
 ///   Recording   StopRequest                Idle         stop session (api)
 ///   Recording   StartRequest               Recording    reject "already recording"
 ///   Recording   MaxDuration                Idle         stop session (max_duration)
 ///   Recording   CameraLost                 Fault        stop session (camera_lost, cut short)
+///   Recording   StorageFailed              Fault        stop session (storage_full, cut short)
 ///   Recording   Shutdown                   Idle         stop session (shutdown, cut short)
 ///   Processing  ButtonPress, StartRequest  Recording    cancel job, start session
 ///   Processing  StopRequest                Processing   reject "not recording"
 ///   Processing  JobFinished                Idle
-///   Processing  CameraLost                 Fault        (the job goes on)
-///   Fault       ButtonPress, StartRequest  Fault        reject "camera unavailable: <why>"
+///   Processing  CameraLost, StorageFailed  Fault        (the job goes on)
+///   Fault       ButtonPress, StartRequest  Fault        reject with the fault reason:
+///                                                       "<storage reason>" and/or
+///                                                       "camera unavailable: <why>"
 ///   Fault       StopRequest                Fault        reject "not recording"
-///   Fault       CameraRestored             Idle, or Processing while a job runs
-///   Fault       JobStarted, JobFinished    Fault        (remembered for CameraRestored)
+///   Fault       CameraRestored,            Idle, or Processing while a job runs, once
+///               StorageRestored            camera and storage are both fine; else Fault
+///   Fault       CameraLost, StorageFailed  Fault        (the newest reason of each is shown)
+///   Fault       JobStarted, JobFinished    Fault        (remembered for leaving Fault)
 ///   any         anything else              unchanged    (ignored: e.g. a late MaxDuration)
 ///
 /// Threads: the event loop's only (pure; no clock, no I/O).
@@ -70,23 +79,31 @@ class SessionMachine {
   /// cameraAvailable false starts in Fault with faultReason.
   explicit SessionMachine(bool cameraAvailable, std::string faultReason = "camera missing");
 
-  /// Applies one event; detail is the fault reason for CameraLost.
+  /// Applies one event; detail is the reason for CameraLost ("camera unplugged") and
+  /// StorageFailed ("storage full: ...", "database refused: ..."), shown as it is.
   Transition handle(SessionEvent event, const std::string& detail = "");
 
   BoxState state() const { return state_; }
   bool jobRunning() const { return jobRunning_; }
-  bool cameraAvailable() const { return cameraAvailable_; }
-  /// Why the box is in Fault ("" otherwise).
+  bool cameraAvailable() const { return cameraFault_.empty(); }
+  bool storageAvailable() const { return storageFault_.empty(); }
+  /// Why the box is in Fault ("" otherwise): the storage's reason and the camera's, joined
+  /// by "; " when both apply.
   const std::string& faultReason() const { return faultReason_; }
 
  private:
   Transition stay(const std::string& rejection) const;
   Transition to(BoxState next);
+  Transition startRecording(bool cancelJob);
+  Transition stopRecording(BoxState next, EndReason reason, bool cutShort);
+  // Leaves Fault once nothing keeps the box there; otherwise stays (reason refreshed).
+  Transition leaveFaultIfCleared();
 
   BoxState state_;
   bool jobRunning_ = false;
-  bool cameraAvailable_;
-  std::string faultReason_;
+  std::string cameraFault_;   // "" = camera streaming
+  std::string storageFault_;  // "" = database writable
+  std::string faultReason_;   // the two above, joined, for faultReason()
 };
 
 }  // namespace armcap::daemon
