@@ -83,8 +83,9 @@ bool JobRunner::healthy(double now_s) const {
 }
 
 void JobRunner::run() {
-  if (settings_.lowPriority) lowerThisThreadsPriority();
+  // settings_ under the lock: setSettings() (a SIGHUP reload) may run while we start.
   std::unique_lock<std::mutex> lock(mutex_);
+  if (settings_.lowPriority) lowerThisThreadsPriority();
   while (!stopping_) {
     wake_.wait_for(lock, std::chrono::seconds(1), [&] { return stopping_ || lookForWork_; });
     heartbeat_s_ = monotonicSeconds();
@@ -104,8 +105,9 @@ void JobRunner::run() {
       }
     }
     if (job) {
-      busy_ = true;
+      // cancel_ cleared before busy_ is seen: a cancel() in between is kept, not overwritten.
       cancel_ = false;
+      busy_ = true;
       jobStarted_s_ = monotonicSeconds();
       if (onStarted_) onStarted_(*job);
       JobOutcome outcome;

@@ -176,6 +176,24 @@ TEST_F(JobRunnerTest, OneJobAtATime) {
   EXPECT_EQ(storage.queueLength(), 0);
 }
 
+// A SIGHUP reload can reach setSettings() while the job thread is still starting; the new
+// window must hold from the next tick. The thread used to read settings_ before taking the
+// lock: a data race when setSettings() won (TSan reports it under tests/sanitize.sh tsan
+// only in that interleaving, so this test checks the behaviour, not the race).
+TEST_F(JobRunnerTest, SettingsChangedWhileTheThreadStartsApplyAtTheNextTick) {
+  Storage storage(db());
+  queuedSession(storage);
+  JobRunner runner(db(), settings_, succeed, nullptr, nullptr);
+  JobRunnerSettings night = settings_;
+  night.window = parseScheduleWindow("01:00-05:00");
+  runner.setSettings(night);
+  EXPECT_FALSE(runner.tick(12 * 60, false));  // noon: outside the new window
+  ::usleep(100000);
+  EXPECT_EQ(runner.finishedCount(), 0);
+  EXPECT_TRUE(runner.tick(3 * 60, false));
+  ASSERT_TRUE(tickUntil(runner, [&] { return runner.finishedCount() == 1; }));
+}
+
 TEST_F(JobRunnerTest, WatchdogHealthFollowsProgress) {
   JobRunner runner(db(), settings_, succeed, nullptr, nullptr);
   const double now = armcap::daemon::monotonicSeconds();
