@@ -48,12 +48,25 @@ int logCount(FaultDaemon& daemon, const std::string& text) {
   return count;
 }
 
-// Polls status and LEDs for seconds while the box must stay recording: the number of polls
-// that saw anything else (state not recording, or the LEDs not ready=0 recording=1 fault=0).
-int pollsNotRecording(FaultDaemon& daemon, double seconds, std::string& seen) {
+// Stored samples of a session (-1 while the database cannot be read).
+int64_t storedSamples(FaultDaemon& daemon, int64_t session) {
+  int64_t count = -1;
+  waitForDb(daemon.database(), 2, [&](Storage& s) {
+    count = s.sampleCount(session);
+    return true;
+  });
+  return count;
+}
+
+// Polls status and LEDs while the box must stay recording, until session 1 has stored
+// `samples` more samples (so that a command counted in frames has been used up however
+// slowly a loaded machine delivers them; 30 s at most): the number of polls that saw
+// anything else (state not recording, or the LEDs not ready=0 recording=1 fault=0).
+int pollsNotRecording(FaultDaemon& daemon, int64_t samples, std::string& seen) {
   const auto start = std::chrono::steady_clock::now();
+  const int64_t until = storedSamples(daemon, 1) + samples;
   int wrong = 0;
-  while (secondsSince(start) < seconds) {
+  while (secondsSince(start) < 30 && storedSamples(daemon, 1) < until) {
     const std::string state = boxState(daemon);
     const std::string leds = daemon.leds();
     if (state != "recording" || leds.find("ready=0 recording=1") == std::string::npos ||
@@ -63,6 +76,7 @@ int pollsNotRecording(FaultDaemon& daemon, double seconds, std::string& seen) {
     }
     pause_s(0.1);
   }
+  EXPECT_GE(storedSamples(daemon, 1), until) << "the session stopped storing samples";
   return wrong;
 }
 
@@ -76,15 +90,16 @@ void startRecording(FaultDaemon& daemon, int64_t session) {
 }
 
 // On a READY daemon: records session 1 by the button while the commands go to the camera
-// one after another, each followed by seconds of polls that must all see the box recording
-// (see pollsNotRecording), then stops it by the button and waits until it is queued.
-void recordThrough(FaultDaemon& daemon, const std::vector<std::string>& commands, double seconds) {
+// one after another, each followed by polls that must all see the box recording until
+// `samples` more are stored (see pollsNotRecording), then stops it by the button and waits
+// until it is queued.
+void recordThrough(FaultDaemon& daemon, const std::vector<std::string>& commands, int64_t samples) {
   startRecording(daemon, 1);
   ASSERT_FALSE(::testing::Test::HasFatalFailure());
   for (const std::string& command : commands) {
     daemon.camera(command);
     std::string seen;
-    EXPECT_EQ(pollsNotRecording(daemon, seconds, seen), 0)
+    EXPECT_EQ(pollsNotRecording(daemon, samples, seen), 0)
         << command << ": last seen " << seen << "\n"
         << daemon.log();
   }
@@ -238,7 +253,7 @@ TEST(CameraFaults, StallWhileIdleStaysAFaultAcrossReconnects) {
   const double detected_s = secondsSince(sent);
   int polls = 0, notFault = 0;
   std::string seen;
-  while (secondsSince(sent) < 7.5) {  // up to half a second before the stall ends
+  while (secondsSince(sent) < 7.0) {  // a second before the stall ends: a slow answer is safe
     const std::string state = boxState(daemon);
     ++polls;
     if (state != "fault") {
@@ -248,7 +263,7 @@ TEST(CameraFaults, StallWhileIdleStaysAFaultAcrossReconnects) {
     pause_s(0.1);
   }
   std::printf("stall seen after %.2f s; %d polls, %d not fault\n", detected_s, polls, notFault);
-  EXPECT_GT(polls, 20);  // ~5 s of polls at 0.1 s, slower on a loaded machine
+  EXPECT_GT(polls, 10);  // ~5 s of polls at 0.1 s: ~45, fewer on a loaded machine
   EXPECT_EQ(notFault, 0) << "last seen: " << seen << "\n" << daemon.log();
   const std::string status = daemon.get("/api/v1/status").second;
   EXPECT_NE(status.find("camera stalled: no frame for 2.0 s"), std::string::npos) << status;
@@ -272,7 +287,7 @@ TEST(CameraFaults, AFewWrongSizeFramesAreDroppedAndTheSessionGoesOn) {
   daemon.schedule = windowFarFromNow();
   daemon.start();
   ASSERT_NE(daemon.waitNotify("READY=1"), "") << daemon.log();
-  recordThrough(daemon, {"badsize 20"}, 3.0);
+  recordThrough(daemon, {"badsize 20"}, 60);  // the 20 come first, then ~2 s of good ones
   ASSERT_FALSE(HasFatalFailure());
   EXPECT_TRUE(daemon.running());
   Storage storage(daemon.database());
@@ -280,7 +295,7 @@ TEST(CameraFaults, AFewWrongSizeFramesAreDroppedAndTheSessionGoesOn) {
   EXPECT_EQ(info.endReason, EndReason::Button);
   EXPECT_FALSE(info.cutShort);
   const std::vector<SampleRow> rows = storage.samples(1);
-  EXPECT_GT(rows.size(), 60u);  // > 20 before, ~3 s at ~28 Hz after, less the 20 dropped
+  EXPECT_GT(rows.size(), 80u);  // > 20 before the command, 60 after
   EXPECT_EQ(framesNotStored(rows), 20);
   EXPECT_EQ(logCount(daemon, "camera frames unusable"), 0) << daemon.log();
   EXPECT_EQ(daemon.terminate(), 0) << daemon.log();
@@ -296,12 +311,14 @@ TEST(CameraFaults, GarbageDepthGivesMissingPositionsNotWrongOnes) {
   daemon.schedule = windowFarFromNow();
   daemon.start();
   ASSERT_NE(daemon.waitNotify("READY=1"), "") << daemon.log();
-  recordThrough(daemon, {"garbage 15", "garbage 15 saturated"}, 1.5);
+  // 30 samples after each command: its 15 garbage frames are stored, then 15 good ones, so
+  // the second command never cuts the first one's count short.
+  recordThrough(daemon, {"garbage 15", "garbage 15 saturated"}, 30);
   ASSERT_FALSE(HasFatalFailure());
   Storage storage(daemon.database());
   EXPECT_FALSE(storage.session(1)->cutShort);
   const std::vector<SampleRow> rows = storage.samples(1);
-  int located = 0, positions = 0, outOfRange = 0, seenWithout3d = 0;
+  int located = 0, positions = 0, outOfRange = 0, seenWithout3d = 0, locatedWithout3d = 0;
   for (const SampleRow& row : rows) {
     int inImage = 0, in3d = 0;
     for (const MarkerObservation& m : row.markers) {
@@ -315,17 +332,21 @@ TEST(CameraFaults, GarbageDepthGivesMissingPositionsNotWrongOnes) {
     }
     located += inImage;
     positions += in3d;
-    if (inImage == 3 && in3d == 0) ++seenWithout3d;
+    if (inImage > 0 && in3d == 0) {
+      ++seenWithout3d;
+      locatedWithout3d += inImage;
+    }
   }
-  std::printf("%zu samples: %d markers located, %d with 3D, %d samples all located none in 3D\n",
+  std::printf("%zu samples: %d markers located, %d with 3D, %d samples located but none in 3D\n",
               rows.size(), located, positions, seenWithout3d);
   EXPECT_EQ(outOfRange, 0);
-  // The 30 garbage frames, less a few where the tracker lost a marker; clean frames with all
-  // three markers located and not one lifted are rare (a handful at most).
-  EXPECT_GE(seenWithout3d, 27);
-  EXPECT_LE(seenWithout3d, 40);
+  // The 30 garbage frames (measured: exactly 30 in five runs; a clean frame with markers
+  // located and not one of them lifted did not occur, a garbage frame with no marker located
+  // neither).
+  EXPECT_GE(seenWithout3d, 28);
+  EXPECT_LE(seenWithout3d, 35);
   // The other frames were lifted as usual (measured: every located marker of them).
-  EXPECT_GE(positions, (located - 3 * seenWithout3d) * 9 / 10);
+  EXPECT_GE(positions, (located - locatedWithout3d) * 9 / 10);
   EXPECT_EQ(framesNotStored(rows), 0);  // garbage depth is stored, not dropped
   EXPECT_EQ(daemon.terminate(), 0) << daemon.log();
 }
@@ -362,7 +383,8 @@ TEST(CameraFaults, BadFramesBeyondTheStallTimeoutAreACameraFault) {
       EXPECT_TRUE(info.cutShort);
       EXPECT_GT(info.sampleCount, 20);
     }
-    ASSERT_TRUE(waitForState(daemon, "idle", 15)) << daemon.log();
+    // The 150 frames take ~5 s at 30 Hz, longer on a loaded machine.
+    ASSERT_TRUE(waitForState(daemon, "idle", 40)) << daemon.log();
     EXPECT_EQ(logCount(daemon, reason), 1) << daemon.log();
   }
   EXPECT_TRUE(daemon.running());
