@@ -1,0 +1,121 @@
+// Appliance::Impl, shared by the files that implement it (private to daemon/armcapd):
+//   appliance.cpp               the public face, the state machine's plumbing, sessions, tick
+//   appliance_startup.cpp       init in order (storage, GPIO, jobs, capture), tear down in reverse
+//   appliance_status.cpp        LEDs, watchdog, GET /api/v1/status and the systemd status line
+//   appliance_storage_full.cpp  a full disk: stop recording, wait in Fault, probe for space
+#pragma once
+
+#include <armcap/daemon/appliance.h>
+
+#include "disk_reserve.h"
+
+#include <armcap/daemon/capture_loop.h>
+#include <armcap/daemon/job_runner.h>
+#include <armcap/daemon/notify.h>
+#include <armcap/daemon/process_pipeline.h>
+#include <armcap/daemon/sample_writer.h>
+#include <armcap/daemon/storage.h>
+#include <armcap/hal/gpio.h>
+#include <armcap/hal/leds.h>
+
+#include <cstdint>
+#include <functional>
+#include <memory>
+#include <mutex>
+#include <optional>
+#include <string>
+
+namespace armcap::daemon {
+
+// Room kept for closing a session on a full disk: closing and queueing write a few 4 KiB
+// pages; a MiB leaves ample margin for WAL frames and the job row (disk_reserve.h).
+inline constexpr int64_t kReserveBytes = 1 << 20;
+
+/// [jobs] of the configuration as the job runner's settings.
+JobRunnerSettings jobSettingsFrom(const DaemonConfig& c);
+/// The pipeline's sections of the same file ([pipeline], [subject], [markers], ...), read by
+/// the loader `armcap process --config` uses, so both programs agree on every key.
+ProcessSettings pipelineSettingsFrom(const std::string& configPath, const DaemonConfig& c);
+
+/// Threads: every member function runs on the event loop's thread; `pipeline` is shared
+/// with the job and capture threads under settingsMutex, `snapshot` with status() readers
+/// under statusMutex.
+struct Appliance::Impl {
+  DaemonConfig config;
+  std::string configPath;
+  const double started_s = monotonicSeconds();
+
+  EventLoop loop;
+  Notifier notifier;
+  SessionMachine machine{false, "camera not opened yet"};
+
+  // Shared with the job and capture threads: settings that SIGHUP may replace.
+  std::mutex settingsMutex;
+  ProcessSettings pipeline;
+
+  std::unique_ptr<Storage> storage;  // the loop thread's connection
+  std::unique_ptr<SampleWriter> writer;
+  std::unique_ptr<hal::Gpio> gpio;
+  std::unique_ptr<JobRunner> jobs;
+  std::unique_ptr<CaptureLoop> capture;
+  std::unique_ptr<DiskReserve> reserve;  // with storage: room to close a session on a full disk
+
+  bool ready = false;  // READY=1 sent
+  bool stopping = false;
+  int64_t sessionId = 0;
+  double sessionStarted_s = 0;
+  std::string cameraDescription = "not opened yet";
+  std::string lastStatusLine;
+  double modeSince_s = monotonicSeconds();
+  hal::ApplianceMode ledMode = hal::ApplianceMode::Starting;
+  bool watchdogStarved = false;
+
+  // Storage faults (loop thread).
+  uint64_t writerFailuresSeen = 0;
+  uint64_t writerFullFailuresSeen = 0;
+  double nextSpaceProbe_s = 0;
+  std::string lastSpaceShortage;  // logged once per distinct reason
+  // A stopped session to mark closed; kept in `unclosed` when the closing write failed on
+  // the full disk, and closed once space returns.
+  struct ClosingSession {
+    int64_t id = 0;
+    EndReason reason = EndReason::None;
+    bool cutShort = false;
+    uint64_t frames = 0;  // captured in the session, for the log
+  };
+  std::optional<ClosingSession> unclosed;
+
+  mutable std::mutex statusMutex;
+  StatusSnapshot snapshot;
+
+  // appliance.cpp: events through the state machine, sessions, periodic work, signals.
+  void handle(SessionEvent event, const std::string& detail = "",
+              const std::function<void(const SessionReply&)>& reply = nullptr);
+  void startSession(SessionEvent cause, SessionReply& answer);
+  void stopSession(EndReason reason, bool cutShort);
+  bool closeSession(const ClosingSession& s);
+  void setStorageError(const std::string& error);
+  void tick();
+  void reload();
+  void shutdown();
+
+  // appliance_storage_full.cpp
+  void enterStorageFull(const std::string& error);
+  bool spaceToRecord(std::string& why);
+  void probeSpace();
+  void watchWriter();
+
+  // appliance_status.cpp
+  void renderLeds();
+  void feedWatchdog();
+  void refreshStatus();
+  void becomeReady();
+
+  // appliance_startup.cpp
+  bool openStorage();
+  void startJobs();
+  bool startCapture();
+  int run();
+};
+
+}  // namespace armcap::daemon

@@ -1,0 +1,116 @@
+// What the appliance shows: the LEDs (and the button's presses, read on the same fd), the
+// systemd watchdog and status line, and the snapshot GET /api/v1/status serves.
+#include "appliance_impl.h"
+
+#include <armcap/daemon/log.h>
+#include <armcap/daemon/version.h>
+
+#include <cstdio>
+
+namespace armcap::daemon {
+
+namespace {
+
+hal::ApplianceMode modeFor(BoxState state) {
+  switch (state) {
+    case BoxState::Idle:
+      return hal::ApplianceMode::Idle;
+    case BoxState::Recording:
+      return hal::ApplianceMode::Recording;
+    case BoxState::Processing:
+      return hal::ApplianceMode::Processing;
+    case BoxState::Fault:
+      return hal::ApplianceMode::Fault;
+  }
+  return hal::ApplianceMode::Fault;
+}
+
+}  // namespace
+
+void Appliance::Impl::renderLeds() {
+  if (!gpio) return;
+  hal::GpioEvents events;
+  if (gpio->readEvents(events)) {
+    for (size_t i = 0; i < events.presses.size(); ++i) handle(SessionEvent::ButtonPress);
+    for (const std::string& line : events.ignored)
+      logWarning("gpio: ignored input \"%s\"", line.c_str());
+  }
+  hal::ApplianceState state;
+  state.mode = ledMode;
+  state.since_s = modeSince_s;
+  const hal::LedFrame frame = hal::renderLeds(state, monotonicSeconds());
+  if (frame.levels != gpio->leds()) gpio->setLeds(frame.levels);
+}
+
+void Appliance::Impl::feedWatchdog() {
+  const double now = monotonicSeconds();
+  // Without a database no capture thread runs: the loop answering is the progress then.
+  const bool captureOk = !capture || capture->healthy(now);
+  const bool jobsOk = !jobs || jobs->healthy(now);
+  if (captureOk && jobsOk) {
+    notifier.watchdog();
+    watchdogStarved = false;
+  } else if (!watchdogStarved) {
+    watchdogStarved = true;
+    logError("watchdog not fed: %s thread stopped making progress", captureOk ? "job" : "capture");
+  }
+}
+
+void Appliance::Impl::refreshStatus() {
+  if (ready) ledMode = modeFor(machine.state());
+  StatusSnapshot s;
+  {
+    std::lock_guard<std::mutex> lock(statusMutex);
+    s = snapshot;
+  }
+  s.state = boxStateName(machine.state());
+  s.fault = machine.faultReason();
+  if (gpio) {
+    const hal::LedLevels levels = gpio->leds();
+    for (int i = 0; i < 4; ++i) s.leds[i] = levels[i];
+  }
+  try {
+    if (storage) s.queue = storage->queueLength();
+  } catch (const StorageError& e) {
+    s.storageOk = false;
+    s.storageError = e.what();
+  }
+  s.version = kVersion;
+  s.uptime_s = monotonicSeconds() - started_s;
+  s.cameraOk = capture && machine.cameraAvailable();
+  s.camera = cameraDescription;
+  s.sessionId = sessionId;
+  s.sessionElapsed_s = sessionId ? monotonicSeconds() - sessionStarted_s : 0;
+  if (capture) s.framesCaptured = capture->stats().framesRead;
+  s.samplesDropped = writer ? writer->stats().dropped : 0;
+  {
+    std::lock_guard<std::mutex> lock(statusMutex);
+    snapshot = s;
+  }
+  // A line a person can read in `systemctl status armcapd`.
+  char line[256];
+  if (machine.state() == BoxState::Recording)
+    std::snprintf(line, sizeof line, "recording session %lld; %d job(s) queued",
+                  static_cast<long long>(sessionId), s.queue);
+  else if (machine.state() == BoxState::Fault)
+    std::snprintf(line, sizeof line, "fault: %s; %d job(s) queued", s.fault.c_str(), s.queue);
+  else
+    std::snprintf(line, sizeof line, "%s; camera %s; %d job(s) queued",
+                  boxStateName(machine.state()), cameraDescription.c_str(), s.queue);
+  if (line != lastStatusLine) {
+    lastStatusLine = line;
+    if (ready) notifier.status(line);
+  }
+}
+
+void Appliance::Impl::becomeReady() {
+  if (ready) return;
+  refreshStatus();  // computes the status line without sending it
+  ready = true;
+  ledMode = modeFor(machine.state());
+  modeSince_s = monotonicSeconds();
+  notifier.ready(lastStatusLine);
+  logInfo("ready: %s", lastStatusLine.c_str());
+}
+
+}  // namespace armcap::daemon
