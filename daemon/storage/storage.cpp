@@ -55,6 +55,31 @@ struct Storage::Impl {
     return stmt;
   }
 
+  // A prepared statement with its first parameter bound to id (the usual "WHERE id = ?").
+  sqlite3_stmt* prepareWith(const char* sql, int64_t id) {
+    sqlite3_stmt* stmt = prepare(sql);
+    sqlite3_bind_int64(stmt, 1, id);
+    return stmt;
+  }
+
+  // Every row of stmt through read(stmt), in order; stmt is reset for reuse.
+  template <typename Read>
+  auto allRows(sqlite3_stmt* stmt, const char* what, Read read) {
+    std::vector<decltype(read(stmt))> out;
+    while (row(stmt, what)) out.push_back(read(stmt));
+    sqlite3_reset(stmt);
+    return out;
+  }
+
+  // The first row of stmt through read(stmt), or nothing; stmt is reset for reuse.
+  template <typename Read>
+  auto firstRow(sqlite3_stmt* stmt, const char* what, Read read) {
+    std::optional<decltype(read(stmt))> out;
+    if (row(stmt, what)) out = read(stmt);
+    sqlite3_reset(stmt);
+    return out;
+  }
+
   // Runs a statement to completion (no rows expected).
   void run(sqlite3_stmt* stmt, const char* what) {
     const int rc = sqlite3_step(stmt);
@@ -182,6 +207,51 @@ void bindText(sqlite3_stmt* stmt, int index, const std::string& text) {
   sqlite3_bind_text(stmt, index, text.data(), static_cast<int>(text.size()), SQLITE_TRANSIENT);
 }
 
+// One row of the samples table (SELECT *: session id first, then the columns in order).
+SampleRow readSample(sqlite3_stmt* stmt) {
+  SampleRow r;
+  int i = 1;
+  r.frameNumber = sqlite3_column_int64(stmt, i++);
+  r.deviceTime_s = sqlite3_column_double(stmt, i++);
+  r.hostTime_s = sqlite3_column_double(stmt, i++);
+  for (MarkerObservation& m : r.markers) {
+    m.u_px = columnReal(stmt, i++);
+    m.v_px = columnReal(stmt, i++);
+    m.position_m.x = columnReal(stmt, i++);
+    m.position_m.y = columnReal(stmt, i++);
+    m.position_m.z = columnReal(stmt, i++);
+    m.state = sqlite3_column_int(stmt, i++);
+  }
+  if (sqlite3_column_type(stmt, i) != SQLITE_NULL) {
+    std::array<double, 4> truth;
+    for (int j = 0; j < 4; ++j) truth[j] = columnReal(stmt, i + j);
+    r.truthDeg = truth;
+  }
+  return r;
+}
+
+// A subject's seven columns in table order (name .. sex) as parameters 1-7: addSubject()
+// inserts them, findOrAddSubject() matches them.
+void bindSubject(sqlite3_stmt* stmt, const SubjectRow& s) {
+  bindText(stmt, 1, s.name);
+  bindText(stmt, 2, s.side);
+  sqlite3_bind_double(stmt, 3, s.upperArmLength_m);
+  sqlite3_bind_double(stmt, 4, s.forearmLength_m);
+  sqlite3_bind_double(stmt, 5, s.height_m);
+  sqlite3_bind_double(stmt, 6, s.mass_kg);
+  bindText(stmt, 7, s.sex);
+}
+
+int64_t columnInt64(sqlite3_stmt* stmt) { return sqlite3_column_int64(stmt, 0); }
+
+// (time, four angles): the stored angles and the simulator's truth alike.
+AngleRow readAngleRow(sqlite3_stmt* stmt) {
+  AngleRow r;
+  r.time_s = sqlite3_column_double(stmt, 0);
+  for (int j = 0; j < 4; ++j) r.anglesDeg[j] = columnReal(stmt, 1 + j);
+  return r;
+}
+
 }  // namespace
 
 Storage::Storage(const std::string& path) : impl_(std::make_unique<Impl>()) {
@@ -212,13 +282,7 @@ int64_t Storage::addSubject(const SubjectRow& s) {
   sqlite3_stmt* stmt = impl_->prepare(
       "INSERT INTO subjects(name, side, upper_arm_length_m, forearm_length_m, height_m, mass_kg,"
       " sex, created_at) VALUES(?,?,?,?,?,?,?,?)");
-  bindText(stmt, 1, s.name);
-  bindText(stmt, 2, s.side);
-  sqlite3_bind_double(stmt, 3, s.upperArmLength_m);
-  sqlite3_bind_double(stmt, 4, s.forearmLength_m);
-  sqlite3_bind_double(stmt, 5, s.height_m);
-  sqlite3_bind_double(stmt, 6, s.mass_kg);
-  bindText(stmt, 7, s.sex);
+  bindSubject(stmt, s);
   bindText(stmt, 8, isoUtc(nowUnix()));
   impl_->run(stmt, "add subject");
   return sqlite3_last_insert_rowid(impl_->db);
@@ -327,15 +391,8 @@ int64_t Storage::findOrAddSubject(const SubjectRow& s) {
   sqlite3_stmt* stmt = impl_->prepare(
       "SELECT id FROM subjects WHERE name = ? AND side = ? AND upper_arm_length_m = ? AND"
       " forearm_length_m = ? AND height_m = ? AND mass_kg = ? AND sex = ? ORDER BY id LIMIT 1");
-  bindText(stmt, 1, s.name);
-  bindText(stmt, 2, s.side);
-  sqlite3_bind_double(stmt, 3, s.upperArmLength_m);
-  sqlite3_bind_double(stmt, 4, s.forearmLength_m);
-  sqlite3_bind_double(stmt, 5, s.height_m);
-  sqlite3_bind_double(stmt, 6, s.mass_kg);
-  bindText(stmt, 7, s.sex);
-  const int64_t found = impl_->row(stmt, "find subject") ? sqlite3_column_int64(stmt, 0) : 0;
-  sqlite3_reset(stmt);
+  bindSubject(stmt, s);
+  const int64_t found = impl_->firstRow(stmt, "find subject", columnInt64).value_or(0);
   return found != 0 ? found : addSubject(s);
 }
 
@@ -385,12 +442,7 @@ SessionInfo readSession(sqlite3_stmt* stmt) {
 
 std::optional<SessionInfo> Storage::session(int64_t id) {
   static const std::string sql = std::string(kSessionColumns) + "WHERE id = ?";
-  sqlite3_stmt* stmt = impl_->prepare(sql.c_str());
-  sqlite3_bind_int64(stmt, 1, id);
-  std::optional<SessionInfo> out;
-  if (impl_->row(stmt, "read session")) out = readSession(stmt);
-  sqlite3_reset(stmt);
-  return out;
+  return impl_->firstRow(impl_->prepareWith(sql.c_str(), id), "read session", readSession);
 }
 
 std::vector<SessionInfo> Storage::sessions(double sinceUnix_s, int limit) {
@@ -399,10 +451,7 @@ std::vector<SessionInfo> Storage::sessions(double sinceUnix_s, int limit) {
   sqlite3_stmt* stmt = impl_->prepare(sql.c_str());
   sqlite3_bind_double(stmt, 1, sinceUnix_s);
   sqlite3_bind_int(stmt, 2, limit);
-  std::vector<SessionInfo> out;
-  while (impl_->row(stmt, "list sessions")) out.push_back(readSession(stmt));
-  sqlite3_reset(stmt);
-  return out;
+  return impl_->allRows(stmt, "list sessions", readSession);
 }
 
 bool Storage::deleteSession(int64_t id) {
@@ -443,40 +492,15 @@ void Storage::insertSamples(int64_t sessionId, const std::vector<SampleRow>& row
 }
 
 std::vector<SampleRow> Storage::samples(int64_t sessionId) {
-  sqlite3_stmt* stmt = impl_->prepare("SELECT * FROM samples WHERE session_id = ? ORDER BY frame");
-  sqlite3_bind_int64(stmt, 1, sessionId);
-  std::vector<SampleRow> out;
-  while (impl_->row(stmt, "read samples")) {
-    SampleRow r;
-    int i = 1;
-    r.frameNumber = sqlite3_column_int64(stmt, i++);
-    r.deviceTime_s = sqlite3_column_double(stmt, i++);
-    r.hostTime_s = sqlite3_column_double(stmt, i++);
-    for (MarkerObservation& m : r.markers) {
-      m.u_px = columnReal(stmt, i++);
-      m.v_px = columnReal(stmt, i++);
-      m.position_m.x = columnReal(stmt, i++);
-      m.position_m.y = columnReal(stmt, i++);
-      m.position_m.z = columnReal(stmt, i++);
-      m.state = sqlite3_column_int(stmt, i++);
-    }
-    if (sqlite3_column_type(stmt, i) != SQLITE_NULL) {
-      std::array<double, 4> truth;
-      for (int j = 0; j < 4; ++j) truth[j] = columnReal(stmt, i + j);
-      r.truthDeg = truth;
-    }
-    out.push_back(r);
-  }
-  sqlite3_reset(stmt);
-  return out;
+  return impl_->allRows(
+      impl_->prepareWith("SELECT * FROM samples WHERE session_id = ? ORDER BY frame", sessionId),
+      "read samples", readSample);
 }
 
 int64_t Storage::sampleCount(int64_t sessionId) {
-  sqlite3_stmt* stmt = impl_->prepare("SELECT count(*) FROM samples WHERE session_id = ?");
-  sqlite3_bind_int64(stmt, 1, sessionId);
-  const int64_t n = impl_->row(stmt, "count samples") ? sqlite3_column_int64(stmt, 0) : 0;
-  sqlite3_reset(stmt);
-  return n;
+  sqlite3_stmt* stmt =
+      impl_->prepareWith("SELECT count(*) FROM samples WHERE session_id = ?", sessionId);
+  return impl_->firstRow(stmt, "count samples", columnInt64).value_or(0);
 }
 
 void Storage::storeResult(int64_t sessionId, const SessionResult& result) {
@@ -528,47 +552,30 @@ void Storage::storeResult(int64_t sessionId, const SessionResult& result) {
 }
 
 std::vector<AngleRow> Storage::angles(int64_t sessionId) {
-  sqlite3_stmt* stmt = impl_->prepare(
+  sqlite3_stmt* stmt = impl_->prepareWith(
       "SELECT time_s, shoulder_flexion_deg, shoulder_abduction_deg, shoulder_rotation_deg,"
-      " elbow_flexion_deg FROM angles WHERE session_id = ? ORDER BY sample");
-  sqlite3_bind_int64(stmt, 1, sessionId);
-  std::vector<AngleRow> out;
-  while (impl_->row(stmt, "read angles")) {
-    AngleRow r;
-    r.time_s = sqlite3_column_double(stmt, 0);
-    for (int j = 0; j < 4; ++j) r.anglesDeg[j] = columnReal(stmt, 1 + j);
-    out.push_back(r);
-  }
-  sqlite3_reset(stmt);
-  return out;
+      " elbow_flexion_deg FROM angles WHERE session_id = ? ORDER BY sample",
+      sessionId);
+  return impl_->allRows(stmt, "read angles", readAngleRow);
 }
 
 std::vector<AngleRow> Storage::truthAngles(int64_t sessionId) {
-  sqlite3_stmt* stmt = impl_->prepare(
+  sqlite3_stmt* stmt = impl_->prepareWith(
       "SELECT device_time_s, truth0_deg, truth1_deg, truth2_deg, truth3_deg FROM samples"
-      " WHERE session_id = ? AND truth0_deg IS NOT NULL ORDER BY frame");
-  sqlite3_bind_int64(stmt, 1, sessionId);
-  std::vector<AngleRow> out;
-  while (impl_->row(stmt, "read truth")) {
-    AngleRow r;
-    r.time_s = sqlite3_column_double(stmt, 0);
-    for (int j = 0; j < 4; ++j) r.anglesDeg[j] = columnReal(stmt, 1 + j);
-    out.push_back(r);
-  }
-  sqlite3_reset(stmt);
-  return out;
+      " WHERE session_id = ? AND truth0_deg IS NOT NULL ORDER BY frame",
+      sessionId);
+  return impl_->allRows(stmt, "read truth", readAngleRow);
 }
 
 std::vector<JointSummary> Storage::jointSummary(int64_t sessionId) {
-  sqlite3_stmt* stmt = impl_->prepare(
-      "SELECT joint, min_deg, max_deg, range_deg FROM joint_summary WHERE session_id = ?");
-  sqlite3_bind_int64(stmt, 1, sessionId);
-  std::vector<JointSummary> out;
-  while (impl_->row(stmt, "read joint summary")) {
-    out.push_back({columnText(stmt, 0), sqlite3_column_double(stmt, 1),
-                   sqlite3_column_double(stmt, 2), sqlite3_column_double(stmt, 3)});
-  }
-  sqlite3_reset(stmt);
+  sqlite3_stmt* stmt = impl_->prepareWith(
+      "SELECT joint, min_deg, max_deg, range_deg FROM joint_summary WHERE session_id = ?",
+      sessionId);
+  const std::vector<JointSummary> out =
+      impl_->allRows(stmt, "read joint summary", [](sqlite3_stmt* r) {
+        return JointSummary{columnText(r, 0), sqlite3_column_double(r, 1),
+                            sqlite3_column_double(r, 2), sqlite3_column_double(r, 3)};
+      });
   // In kinematics.md order rather than alphabetical.
   std::vector<JointSummary> ordered;
   for (const char* name : kJointNames)
@@ -701,31 +708,19 @@ void Storage::requeueJob(int64_t jobId) {
 
 std::optional<JobInfo> Storage::job(int64_t jobId) {
   static const std::string sql = std::string(kJobColumns) + "WHERE id = ?";
-  sqlite3_stmt* stmt = impl_->prepare(sql.c_str());
-  sqlite3_bind_int64(stmt, 1, jobId);
-  std::optional<JobInfo> out;
-  if (impl_->row(stmt, "read job")) out = readJob(stmt);
-  sqlite3_reset(stmt);
-  return out;
+  return impl_->firstRow(impl_->prepareWith(sql.c_str(), jobId), "read job", readJob);
 }
 
 std::optional<JobInfo> Storage::jobForSession(int64_t sessionId) {
   static const std::string sql =
       std::string(kJobColumns) + "WHERE session_id = ? ORDER BY id DESC LIMIT 1";
-  sqlite3_stmt* stmt = impl_->prepare(sql.c_str());
-  sqlite3_bind_int64(stmt, 1, sessionId);
-  std::optional<JobInfo> out;
-  if (impl_->row(stmt, "read job")) out = readJob(stmt);
-  sqlite3_reset(stmt);
-  return out;
+  return impl_->firstRow(impl_->prepareWith(sql.c_str(), sessionId), "read job", readJob);
 }
 
 int Storage::queueLength() {
   sqlite3_stmt* stmt =
       impl_->prepare("SELECT count(*) FROM jobs WHERE state IN ('queued', 'running')");
-  const int n = impl_->row(stmt, "count jobs") ? sqlite3_column_int(stmt, 0) : 0;
-  sqlite3_reset(stmt);
-  return n;
+  return static_cast<int>(impl_->firstRow(stmt, "count jobs", columnInt64).value_or(0));
 }
 
 RecoveryReport Storage::recoverAfterCrash(int maxTries) {
@@ -734,9 +729,7 @@ RecoveryReport Storage::recoverAfterCrash(int maxTries) {
       [&] {
         // Sessions that were recording when the process died: keep what was committed.
         sqlite3_stmt* open = impl_->prepare("SELECT id FROM sessions WHERE state = 'recording'");
-        std::vector<int64_t> cut;
-        while (impl_->row(open, "recover sessions")) cut.push_back(sqlite3_column_int64(open, 0));
-        sqlite3_reset(open);
+        const std::vector<int64_t> cut = impl_->allRows(open, "recover sessions", columnInt64);
         for (int64_t id : cut) {
           sqlite3_stmt* duration = impl_->prepare(kUpdateDuration);
           sqlite3_bind_int64(duration, 1, id);
@@ -751,9 +744,7 @@ RecoveryReport Storage::recoverAfterCrash(int maxTries) {
         // Jobs that were running: a try was used; give up when none are left.
         static const std::string runningSql = std::string(kJobColumns) + "WHERE state = 'running'";
         sqlite3_stmt* running = impl_->prepare(runningSql.c_str());
-        std::vector<JobInfo> jobs;
-        while (impl_->row(running, "recover jobs")) jobs.push_back(readJob(running));
-        sqlite3_reset(running);
+        const std::vector<JobInfo> jobs = impl_->allRows(running, "recover jobs", readJob);
         for (const JobInfo& j : jobs) {
           const bool failed = j.tries >= maxTries;
           const std::string reason =
