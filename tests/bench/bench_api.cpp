@@ -103,7 +103,11 @@ int main(int argc, char** argv) {
     std::fprintf(stderr, "bench_api: armcapd did not start:\n%s", daemon.log().c_str());
     return 1;
   }
-  sleepFor(2);  // the camera streams
+  if (!daemon.waitUntilIdle()) {
+    std::fprintf(stderr, "bench_api: armcapd never became idle with its camera up:\n%s",
+                 daemon.log().c_str());
+    return 1;
+  }
   try {
     auto cli = daemon.client();
     const json before = getJson(*cli, "/api/v1/status");

@@ -22,7 +22,7 @@ struct SimCameraSettings {
   hal::SimEffects effects;  ///< every Kinect flaw on by default
   std::vector<SimOcclusion> occlusions;
   SimMounting mounting;
-  std::string controlFifo;  ///< fault injection (hal/camera_sim.h): unplug, replug, stall S
+  std::string controlFifo;  ///< fault injection: its commands are listed in hal/camera_sim.h
 };
 
 /// A recording on disk (spec/recording.md), played back; an .oni file goes to openni2.

@@ -23,9 +23,9 @@ struct CameraConfig {
   long long seed = 1;                ///< sim: the simulated motion and noise are fixed by it
   std::string side = "right";        ///< sim: which arm the simulated subject moves
   int subject = 1;                   ///< sim: reproducible anthropometry (armcap simulate)
-  std::string control;               ///< sim: FIFO for "unplug", "replug", "stall S"; "" = none
+  std::string control;               ///< sim: fault-injection FIFO (hal/camera_sim.h); "" = none
   double reconnectInterval_s = 3.0;  ///< retry open() this often while the camera is missing
-  double stallTimeout_s = 2.0;       ///< no frame for this long while streaming = camera lost
+  double stallTimeout_s = 2.0;       ///< no usable frame this long while streaming = camera lost
 };
 
 /// [gpio]: the start/stop button and the four LEDs.
