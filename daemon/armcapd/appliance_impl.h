@@ -113,6 +113,7 @@ struct Appliance::Impl {
 
   // appliance_startup.cpp
   bool openStorage();
+  void openDatabase();
   void startJobs();
   bool startCapture();
   int run();

@@ -64,21 +64,22 @@ ProcessSettings pipelineSettingsFrom(const std::string& configPath, const Daemon
 // touched: false, and the box stays up in Fault saying why, so that the clinic sees the
 // fault LED and the dashboard's reason instead of a unit restarting in a loop.
 bool Appliance::Impl::openStorage() {
+  reserve =
+      std::make_unique<DiskReserve>(config.storage.stateDir + "/armcap.reserve", kReserveBytes);
   try {
     std::filesystem::create_directories(config.storage.stateDir);
-    storage = std::make_unique<Storage>(config.databasePath());
-    const RecoveryReport recovered = storage->recoverAfterCrash(config.jobs.maxTries);
-    if (recovered.interruptedSessions + recovered.requeuedJobs + recovered.failedJobs > 0)
-      logWarning(
-          "recovered after an unclean stop: %d session(s) interrupted and queued, "
-          "%d job(s) requeued, %d job(s) failed",
-          recovered.interruptedSessions, recovered.requeuedJobs, recovered.failedJobs);
-    SampleWriterSettings ws;
-    ws.batchInterval_s = config.storage.batchInterval_s;
-    ws.batchMaxSamples = config.storage.batchMaxSamples;
-    writer = std::make_unique<SampleWriter>(config.databasePath(), ws);
-    logInfo("database %s (schema %d, %d job(s) queued)", config.databasePath().c_str(),
-            storage->schemaVersion(), storage->queueLength());
+    try {
+      openDatabase();
+    } catch (const StorageError& e) {
+      // The disk filled while armcapd was down: the reserve an earlier run left is the room
+      // to open the database in (its WAL and index files) and recover; it is taken again
+      // once space returns.
+      if (!e.full() || !reserve->release()) throw;
+      logWarning("storage: %s; opening it again in the room of the released reserve", e.what());
+      writer.reset();
+      storage.reset();
+      openDatabase();
+    }
   } catch (const std::exception& e) {
     writer.reset();
     storage.reset();
@@ -90,8 +91,6 @@ bool Appliance::Impl::openStorage() {
     cameraDescription = "not opened (no usable database)";
     return false;
   }
-  reserve =
-      std::make_unique<DiskReserve>(config.storage.stateDir + "/armcap.reserve", kReserveBytes);
   std::string why;
   if (!spaceToRecord(why)) {
     logError("storage full at start: %s; recording waits until space returns", why.c_str());
@@ -99,6 +98,23 @@ bool Appliance::Impl::openStorage() {
     machine.handle(SessionEvent::StorageFailed, "storage full: " + why);
   }
   return true;
+}
+
+// The loop's connection (with crash recovery) and the sample writer's; throws StorageError.
+void Appliance::Impl::openDatabase() {
+  storage = std::make_unique<Storage>(config.databasePath());
+  const RecoveryReport recovered = storage->recoverAfterCrash(config.jobs.maxTries);
+  if (recovered.interruptedSessions + recovered.requeuedJobs + recovered.failedJobs > 0)
+    logWarning(
+        "recovered after an unclean stop: %d session(s) interrupted and queued, "
+        "%d job(s) requeued, %d job(s) failed",
+        recovered.interruptedSessions, recovered.requeuedJobs, recovered.failedJobs);
+  SampleWriterSettings ws;
+  ws.batchInterval_s = config.storage.batchInterval_s;
+  ws.batchMaxSamples = config.storage.batchMaxSamples;
+  writer = std::make_unique<SampleWriter>(config.databasePath(), ws);
+  logInfo("database %s (schema %d, %d job(s) queued)", config.databasePath().c_str(),
+          storage->schemaVersion(), storage->queueLength());
 }
 
 // 5. The job thread (low priority) with the trajectory stage.

@@ -34,9 +34,9 @@ bool DiskReserve::take(std::string& why) {
   return true;
 }
 
-void DiskReserve::release() {
-  ::unlink(path_.c_str());
+bool DiskReserve::release() {
   held_ = false;
+  return ::unlink(path_.c_str()) == 0;
 }
 
 int64_t freeBytesFor(const std::string& path) {

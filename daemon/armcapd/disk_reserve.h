@@ -22,8 +22,9 @@ class DiskReserve {
   /// Allocates the file to its full size (an existing one keeps its blocks); false when the
   /// filesystem has not the room, with why (the file is then removed, holding nothing).
   bool take(std::string& why);
-  /// Removes the file: its room is free for the writes that follow.
-  void release();
+  /// Removes the file (also one an earlier run left): its room is free for the writes that
+  /// follow. True when there was a file to remove.
+  bool release();
   bool held() const { return held_; }
   int64_t bytes() const { return bytes_; }
   const std::string& path() const { return path_; }

@@ -6,6 +6,7 @@
 #include <sqlite3.h>
 
 #include <algorithm>
+#include <cerrno>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
@@ -21,9 +22,11 @@ struct Storage::Impl {
   std::map<std::string, sqlite3_stmt*> statements;
 
   // SQLITE_FULL is a disk that filled up (or max_page_count): the one failure the appliance
-  // waits out instead of reporting as broken (StorageError::full()).
+  // waits out instead of reporting as broken (StorageError::full()). Growing the WAL index
+  // (-shm) on a full disk fails as an I/O error instead, with ENOSPC underneath.
   bool lastErrorIsFull() const {
-    return db && (sqlite3_extended_errcode(db) & 0xff) == SQLITE_FULL;
+    return db && ((sqlite3_extended_errcode(db) & 0xff) == SQLITE_FULL ||
+                  sqlite3_system_errno(db) == ENOSPC);
   }
 
   [[noreturn]] void fail(const std::string& what) const {

@@ -178,7 +178,8 @@ class FaultDaemon {
   /// GET (or POST) path on the API with the token; {status code, body}; {-1, ""} when
   /// unreachable.
   std::pair<int, std::string> get(const std::string& path, bool post = false) const {
-    const std::string port = slurp(fs::path(stateDir) / "api.port");
+    std::string port = slurp(fs::path(stateDir) / "api.port");
+    if (port.empty()) port = portFromLog();  // a full disk has no room for api.port
     if (port.empty()) return {-1, ""};
     httplib::Client client("127.0.0.1", std::stoi(port));
     client.set_connection_timeout(5);
@@ -189,6 +190,17 @@ class FaultDaemon {
     auto answer = post ? client.Post(path.c_str()) : client.Get(path.c_str());
     if (!answer) return {-1, ""};
     return {answer->status, answer->body};
+  }
+
+  /// The port of the log's last "api: listening on http://127.0.0.1:PORT" line, or "".
+  std::string portFromLog() const {
+    const std::string text = log();
+    const std::string marker = "api: listening on http://127.0.0.1:";
+    const size_t at = text.rfind(marker);
+    if (at == std::string::npos) return "";
+    const size_t begin = at + marker.size();
+    const size_t end = text.find_first_not_of("0123456789", begin);
+    return text.substr(begin, end - begin);
   }
 
   bool running() {

@@ -67,6 +67,26 @@ bool waitForState(FaultDaemon& daemon, const std::string& state, double timeout_
   return false;
 }
 
+// Starts the daemon, presses the button and waits until session 1 has committed samples.
+void startRecording(FaultDaemon& daemon) {
+  daemon.start();
+  ASSERT_NE(daemon.waitNotify("READY=1"), "") << daemon.log();
+  daemon.press();
+  ASSERT_TRUE(waitForDb(daemon.database(), 20, [](Storage& s) { return s.sampleCount(1) > 30; }))
+      << daemon.log();
+}
+
+// Frees the filler: the box must go idle by itself and record session 2, then stop cleanly.
+void expectRecordingOnceSpaceReturns(FaultDaemon& daemon, const fs::path& filler) {
+  fs::remove(filler);
+  ASSERT_TRUE(waitForState(daemon, "idle", 15)) << statusOf(daemon).dump() << daemon.log();
+  EXPECT_TRUE(statusOf(daemon).value("/storage/ok"_json_pointer, false));
+  daemon.press();
+  EXPECT_TRUE(waitForDb(daemon.database(), 20, [](Storage& s) { return s.sampleCount(2) > 10; }))
+      << daemon.log();
+  EXPECT_EQ(daemon.terminate(), 0) << daemon.log();
+}
+
 // The daemon must refuse a database it did not write, and stay up to say so: READY=1, the
 // watchdog fed, /healthz 200, /api/v1/status in fault with the reason, the fault LED, every
 // session refused, the endpoints that need the database 503 with a JSON error; and the
@@ -190,11 +210,7 @@ TEST(StorageFaults, DiskFullWhileRecording) {
   TinyFilesystem tiny(daemon.stateDir, 4096);
   if (!tiny.mounted)
     GTEST_SKIP() << "cannot mount a 4 MiB tmpfs (" << tiny.error << "): needs root";
-  daemon.start();
-  ASSERT_NE(daemon.waitNotify("READY=1"), "") << daemon.log();
-  daemon.press();
-  ASSERT_TRUE(waitForDb(daemon.database(), 20, [](Storage& s) { return s.sampleCount(1) > 30; }))
-      << daemon.log();
+  ASSERT_NO_FATAL_FAILURE(startRecording(daemon));
   const fs::path filler = fs::path(daemon.stateDir) / "filler";
   ASSERT_GT(fillDisk(filler), 0);
   const int64_t beforeFull = Storage(daemon.database()).sampleCount(1);
@@ -236,14 +252,39 @@ TEST(StorageFaults, DiskFullWhileRecording) {
   EXPECT_FALSE(Storage(daemon.database()).session(2).has_value()) << daemon.log();
 
   // Space returns: the box goes idle by itself and records again.
-  fs::remove(filler);
-  ASSERT_TRUE(waitForState(daemon, "idle", 15)) << statusOf(daemon).dump() << daemon.log();
-  EXPECT_TRUE(statusOf(daemon).value("/storage/ok"_json_pointer, false));
-  daemon.press();
-  EXPECT_TRUE(waitForDb(daemon.database(), 20, [](Storage& s) { return s.sampleCount(2) > 10; }))
-      << daemon.log();
-  EXPECT_EQ(daemon.terminate(), 0) << daemon.log();
+  ASSERT_NO_FATAL_FAILURE(expectRecordingOnceSpaceReturns(daemon, filler));
   Storage storage(daemon.database());
   EXPECT_EQ(storage.integrityCheck(), "ok");
   EXPECT_GE(storage.sampleCount(1), beforeFull);
+}
+
+// Expectation: the disk filled while armcapd was down. It starts all the same, in fault
+// "storage full: ..." (the reserve an earlier run left gives the room to open the database),
+// refuses sessions, and records once space returns; nothing stored before is lost.
+TEST(StorageFaults, DiskFullAtStartWaitsInFaultUntilSpaceReturns) {
+  FaultDaemon daemon("fullatstart");
+  daemon.schedule = windowFarFromNow();
+  TinyFilesystem tiny(daemon.stateDir, 4096);
+  if (!tiny.mounted)
+    GTEST_SKIP() << "cannot mount a 4 MiB tmpfs (" << tiny.error << "): needs root";
+  // An earlier run: one session recorded, then a clean stop (its reserve stays).
+  ASSERT_NO_FATAL_FAILURE(startRecording(daemon));
+  ASSERT_EQ(daemon.terminate(), 0) << daemon.log();
+  const int64_t kept = Storage(daemon.database()).sampleCount(1);
+  ASSERT_TRUE(fs::exists(fs::path(daemon.stateDir) / "armcap.reserve"));
+
+  const fs::path filler = fs::path(daemon.stateDir) / "filler";
+  ASSERT_GT(fillDisk(filler), 0);
+  daemon.start();
+  ASSERT_NE(daemon.waitNotify("READY=1"), "") << daemon.log();
+  ASSERT_TRUE(waitForState(daemon, "fault", 10)) << statusOf(daemon).dump() << daemon.log();
+  const std::string fault = statusOf(daemon).value("fault", "");
+  EXPECT_EQ(fault.rfind("storage full: ", 0), 0u) << fault << "\n" << daemon.log();
+  const auto start = daemon.get("/api/v1/sessions/start", true);
+  EXPECT_EQ(start.first, 409) << start.second;
+
+  ASSERT_NO_FATAL_FAILURE(expectRecordingOnceSpaceReturns(daemon, filler));
+  Storage storage(daemon.database());
+  EXPECT_EQ(storage.integrityCheck(), "ok");
+  EXPECT_EQ(storage.sampleCount(1), kept);
 }
