@@ -264,8 +264,15 @@ void ApiServer::Impl::installRoutes() {
       std::lock_guard<std::mutex> lock(countersMutex);
       http = counters;
     }
-    res.set_content(withStorage([&](Storage& s) { return api::metricsText(status, s, http); }),
-                    "text/plain; version=0.0.4; charset=utf-8");
+    std::string text;
+    try {
+      text = withStorage([&](Storage& s) { return api::metricsText(status, &s, http); });
+    } catch (const StorageError&) {
+      // Monitoring needs armcap_storage_ok most when the database is refused or failing:
+      // the status and HTTP metrics still answer, without the per-session ones.
+      text = api::metricsText(status, nullptr, http);
+    }
+    res.set_content(text, "text/plain; version=0.0.4; charset=utf-8");
   });
 
   route("GET", "/api/v1/status", [this](const httplib::Request&, httplib::Response& res) {
@@ -483,14 +490,24 @@ void ApiServer::start() {
   while (!d.server->is_running()) std::this_thread::sleep_for(std::chrono::milliseconds(1));
 
   // STATE_DIR/api.port (written whole, then renamed): tests and scripts find a port-0 server.
+  // A failed write (a full disk) is said and not renamed: an empty api.port would be worse
+  // than none.
   const std::string portFile = d.settings.stateDir + "/api.port";
+  bool written = false;
   {
     std::ofstream out(portFile + ".tmp");
     out << d.boundPort << "\n";
+    out.flush();
+    written = static_cast<bool>(out);
   }
   std::error_code ec;
-  std::filesystem::rename(portFile + ".tmp", portFile, ec);
-  if (ec) logWarning("api: cannot write %s: %s", portFile.c_str(), ec.message().c_str());
+  if (written)
+    std::filesystem::rename(portFile + ".tmp", portFile, ec);
+  else
+    std::filesystem::remove(portFile + ".tmp", ec);
+  if (!written || ec)
+    logWarning("api: cannot write %s: %s", portFile.c_str(),
+               written ? ec.message().c_str() : "write failed (disk full?)");
   logInfo("api: listening on %s (%d worker threads)", url().c_str(), threads);
 }
 

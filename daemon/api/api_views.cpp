@@ -168,6 +168,8 @@ std::string statusJson(const StatusSnapshot& s) {
       {"storage", {{"ok", s.storageOk}, {"error", s.storageError}}},
       {"frames_captured", s.framesCaptured},
       {"samples_dropped", s.samplesDropped},
+      {"frames_wrong_size", s.framesWrongSize},
+      {"frames_garbage_depth", s.framesGarbageDepth},
       {"session", nullptr},
   };
   if (s.sessionId != 0) out["session"] = {{"id", s.sessionId}, {"elapsed_s", s.sessionElapsed_s}};
@@ -238,7 +240,7 @@ bool parseLimit(const std::string& text, int& limit) {
   return true;
 }
 
-std::string metricsText(const StatusSnapshot& s, Storage& storage, const HttpCounters& http) {
+std::string metricsText(const StatusSnapshot& s, Storage* storage, const HttpCounters& http) {
   std::string out;
   appendMetric(out, "armcap_up", "gauge", "1 while armcapd runs");
   appendSample(out, "armcap_up", 1);
@@ -252,6 +254,12 @@ std::string metricsText(const StatusSnapshot& s, Storage& storage, const HttpCou
   appendMetric(out, "armcap_samples_dropped_total", "counter",
                "Samples lost because the database writer queue was full");
   appendSample(out, "armcap_samples_dropped_total", static_cast<double>(s.samplesDropped));
+  appendMetric(out, "armcap_frames_wrong_size_total", "counter",
+               "Frames dropped because their size differs from the camera's intrinsics");
+  appendSample(out, "armcap_frames_wrong_size_total", static_cast<double>(s.framesWrongSize));
+  appendMetric(out, "armcap_frames_garbage_depth_total", "counter",
+               "Frames whose depth was noise: tracked in the image, no 3D positions");
+  appendSample(out, "armcap_frames_garbage_depth_total", static_cast<double>(s.framesGarbageDepth));
   appendMetric(out, "armcap_camera_ok", "gauge", "1 while the camera streams");
   appendSample(out, "armcap_camera_ok", s.cameraOk);
   appendMetric(out, "armcap_storage_ok", "gauge", "1 while the database accepts writes");
@@ -266,9 +274,11 @@ std::string metricsText(const StatusSnapshot& s, Storage& storage, const HttpCou
   double jobSum_s = 0;
   int jobCount = 0;
   bool detectionWritten = false;
-  for (const SessionInfo& session : storage.sessions(0, 20)) {
+  const std::vector<SessionInfo> recent =
+      storage ? storage->sessions(0, 20) : std::vector<SessionInfo>{};
+  for (const SessionInfo& session : recent) {
     if (session.state != SessionState::Done) continue;
-    const auto report = parsedReport(storage, session.id);
+    const auto report = parsedReport(*storage, session.id);
     if (!report) continue;
     if (!detectionWritten) {
       const json present =

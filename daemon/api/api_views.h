@@ -38,7 +38,8 @@ struct HttpCounters {
   uint64_t unauthorized = 0;
 };
 
-/// GET /metrics: Prometheus text exposition format 0.0.4.
-std::string metricsText(const StatusSnapshot& status, Storage& storage, const HttpCounters& http);
+/// GET /metrics: Prometheus text exposition format 0.0.4. storage null (the database is
+/// refused or failing): the status and HTTP metrics only, without the per-session ones.
+std::string metricsText(const StatusSnapshot& status, Storage* storage, const HttpCounters& http);
 
 }  // namespace armcap::daemon::api

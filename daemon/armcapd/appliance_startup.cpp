@@ -258,6 +258,11 @@ int Appliance::Impl::run() {
     if (!startCapture()) return 1;
   }
 
+  // The first status before the API can answer (its start is the loop's first command):
+  // otherwise a client polling /api/v1/status saw StatusSnapshot's defaults ("idle", no
+  // version) and got 409 "camera not opened yet" on start.
+  refreshStatus();
+
   // 7. Timers: the scheduler tick, the LEDs (4 Hz blink needs 8 Hz), the watchdog.
   loop.addTimer(0.5, true, [this] { tick(); });
   loop.addTimer(0.0625, true, [this] { renderLeds(); });

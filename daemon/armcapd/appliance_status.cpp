@@ -81,7 +81,12 @@ void Appliance::Impl::refreshStatus() {
   s.camera = cameraDescription;
   s.sessionId = sessionId;
   s.sessionElapsed_s = sessionId ? monotonicSeconds() - sessionStarted_s : 0;
-  if (capture) s.framesCaptured = capture->stats().framesRead;
+  if (capture) {
+    const CaptureStats stats = capture->stats();
+    s.framesCaptured = stats.framesRead;
+    s.framesWrongSize = stats.framesWrongSize;
+    s.framesGarbageDepth = stats.framesGarbageDepth;
+  }
   s.samplesDropped = writer ? writer->stats().dropped : 0;
   {
     std::lock_guard<std::mutex> lock(statusMutex);

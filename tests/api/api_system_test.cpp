@@ -312,6 +312,9 @@ TEST_F(ApiSystem, MetricsArePrometheusText) {
       std::regex_search(text, m, std::regex("\narmcap_frames_captured_total ([0-9.e+]+)\n")));
   EXPECT_GT(std::stod(m[1]), 30.0);  // more than a second of frames
   EXPECT_NE(text.find("\narmcap_samples_dropped_total 0\n"), std::string::npos);
+  // The simulator sends no bad frame unless told to (tests/faults inject them).
+  EXPECT_NE(text.find("\narmcap_frames_wrong_size_total 0\n"), std::string::npos) << text;
+  EXPECT_NE(text.find("\narmcap_frames_garbage_depth_total 0\n"), std::string::npos) << text;
   EXPECT_NE(text.find("\narmcap_job_duration_seconds_count 1\n"), std::string::npos);
   ASSERT_TRUE(std::regex_search(
       text, m, std::regex("armcap_marker_present_fraction\\{marker=\"hand\"\\} ([0-9.e+-]+)")));

@@ -298,6 +298,10 @@ TEST(CameraFaults, AFewWrongSizeFramesAreDroppedAndTheSessionGoesOn) {
   EXPECT_GT(rows.size(), 80u);  // > 20 before the command, 60 after
   EXPECT_EQ(framesNotStored(rows), 20);
   EXPECT_EQ(logCount(daemon, "camera frames unusable"), 0) << daemon.log();
+  // ... and counted where monitoring sees them.
+  const auto metrics = daemon.get("/metrics");
+  EXPECT_NE(metrics.second.find("\narmcap_frames_wrong_size_total 20\n"), std::string::npos)
+      << metrics.second;
   EXPECT_EQ(daemon.terminate(), 0) << daemon.log();
 }
 
@@ -348,6 +352,9 @@ TEST(CameraFaults, GarbageDepthGivesMissingPositionsNotWrongOnes) {
   // The other frames were lifted as usual (measured: every located marker of them).
   EXPECT_GE(positions, (located - locatedWithout3d) * 9 / 10);
   EXPECT_EQ(framesNotStored(rows), 0);  // garbage depth is stored, not dropped
+  const auto metrics = daemon.get("/metrics");
+  EXPECT_NE(metrics.second.find("\narmcap_frames_garbage_depth_total 30\n"), std::string::npos)
+      << metrics.second;
   EXPECT_EQ(daemon.terminate(), 0) << daemon.log();
 }
 

@@ -127,6 +127,12 @@ void expectUpInFaultUnchanged(FaultDaemon& daemon, const std::string& expectedMe
   }
   const auto process = daemon.get("/api/v1/sessions/1/process", true);
   EXPECT_EQ(process.first, 503) << process.second;
+  // Monitoring still answers, and says what is wrong (it answered 503 before).
+  const auto metrics = daemon.get("/metrics");
+  EXPECT_EQ(metrics.first, 200) << metrics.second;
+  EXPECT_NE(metrics.second.find("\narmcap_storage_ok 0\n"), std::string::npos) << metrics.second;
+  EXPECT_NE(metrics.second.find("armcap_state{state=\"fault\"} 1\n"), std::string::npos)
+      << metrics.second;
   EXPECT_TRUE(daemon.running()) << daemon.log();
 
   EXPECT_EQ(daemon.terminate(), 0) << daemon.log();

@@ -27,8 +27,10 @@ struct StatusSnapshot {
   std::string storageError;  ///< last database error, "" when fine
   int64_t sessionId = 0;     ///< the recording session, 0 when not recording
   double sessionElapsed_s = 0;
-  uint64_t framesCaptured = 0;  ///< since start, all sessions
-  uint64_t samplesDropped = 0;  ///< writer queue full (should stay 0)
+  uint64_t framesCaptured = 0;      ///< since start, all sessions
+  uint64_t samplesDropped = 0;      ///< writer queue full (should stay 0)
+  uint64_t framesWrongSize = 0;     ///< dropped: size differs from the intrinsics
+  uint64_t framesGarbageDepth = 0;  ///< depth was noise: tracked without 3D
 };
 
 /// The answer to a start/stop request (REST: 200/201 with the id, or 409 with the reason).
