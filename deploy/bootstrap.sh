@@ -8,11 +8,12 @@
 #
 # BUILD_DIR (default: build) chooses the build folder; ARMCAP_JOBS the parallel jobs.
 # Test mode after the main suite, each in its own folder beside BUILD_DIR:
-#   BUILD_DIR-asan   ASan+UBSan build, ctest -L "unit|golden"   (tests/sanitize.sh asan;
-#                    only with ARMCAP_CI_ASAN=1)
-#   BUILD_DIR-tsan   TSan build of the threaded daemon tests     (tests/sanitize.sh tsan)
+#   BUILD_DIR-asan   ASan+UBSan build of the unit tests, ctest -L unit  (tests/sanitize.sh asan)
+#   BUILD_DIR-tsan   TSan build of every threaded test executable       (tests/sanitize.sh tsan)
 #   BUILD_DIR-fuzz-clang   libFuzzer targets, ARMCAP_FUZZ_SECONDS (40) each (tests/fuzz/run_fuzzers.sh)
-# ARMCAP_CI_SANITIZERS=0 skips all three; ARMCAP_SANITIZE_LABELS, ARMCAP_FUZZ_SECONDS shorten them.
+# ARMCAP_CI_SANITIZERS=0 skips all three. ARMCAP_SANITIZE_LABELS widens the ASan run
+# ("unit|golden|system" or "" for all: a build of the whole tree, too long for CI's budget
+# on 2 cores, see README "Testing"); ARMCAP_FUZZ_SECONDS shortens the fuzzers.
 set -euo pipefail
 
 mode=${1:-}
@@ -58,11 +59,10 @@ case "$mode" in
   test)
     ctest --test-dir "$build" --output-on-failure -j "$jobs"
     if [ "${ARMCAP_CI_SANITIZERS:-1}" != 0 ]; then
-      # The full ASan+UBSan suite (a second build of everything, ~15 min) is opt-in until
-      # it has had a clean run: ARMCAP_CI_ASAN=1.
-      if [ "${ARMCAP_CI_ASAN:-0}" = 1 ]; then
-        ARMCAP_ASAN_BUILD_DIR=$build-asan ARMCAP_JOBS=$jobs "$top/tests/sanitize.sh" asan
-      fi
+      # ASan+UBSan on the unit label only by default: the golden and system tests need the
+      # armcap CLI and armcapd, whose instrumented build alone exceeds CI's budget here.
+      ARMCAP_SANITIZE_LABELS=${ARMCAP_SANITIZE_LABELS-unit} ARMCAP_ASAN_BUILD_DIR=$build-asan \
+        ARMCAP_JOBS=$jobs "$top/tests/sanitize.sh" asan
       ARMCAP_TSAN_BUILD_DIR=$build-tsan ARMCAP_JOBS=$jobs "$top/tests/sanitize.sh" tsan
       ARMCAP_FUZZ_BUILD_DIR=$build-fuzz-clang ARMCAP_JOBS=$jobs "$top/tests/fuzz/run_fuzzers.sh"
     fi

@@ -1,64 +1,166 @@
 #!/usr/bin/env bash
 # Sanitizer builds of the test suite, each in its own build folder beside the main build.
 #
-#   tests/sanitize.sh asan   g++ with ASan + UBSan (ARMCAP_SANITIZE=ON): whole build, then
-#                            ctest on the labels in ARMCAP_SANITIZE_LABELS (unit|golden)
-#   tests/sanitize.sh tsan   g++ with TSan (ARMCAP_TSAN=ON): only the threaded daemon tests
-#                            (event loop, batching writer, job thread, session machine, API)
+#   tests/sanitize.sh asan   g++ with ASan + UBSan (ARMCAP_SANITIZE=ON): builds what the tests
+#                            labelled ARMCAP_SANITIZE_LABELS need, then ctest on those labels
+#   tests/sanitize.sh tsan   g++ with TSan (ARMCAP_TSAN=ON): every test executable that runs
+#                            threads of its own (list below), each run whole
 #
 # ARMCAP_ASAN_BUILD_DIR / ARMCAP_TSAN_BUILD_DIR   build folders (default build-asan, build-tsan)
-# ARMCAP_SANITIZE_LABELS   ctest label regex for asan (default "unit|golden"; "" = all)
+# ARMCAP_SANITIZE_LABELS   ctest label regex for asan (default "unit|golden|system"; "" = all)
+# ARMCAP_SANITIZE_EXCLUDE  ctest -E regex of tests asan leaves out (default: see below)
+# ARMCAP_TSAN_ALL=1        tsan also runs the tests that start the real armcapd (slow, below)
 # ARMCAP_JOBS              parallel compile and test jobs
-# Any sanitizer report stops the test that made it (halt_on_error, -fno-sanitize-recover),
-# so the run fails; the report is in ctest's output.
+#
+# Any sanitizer report stops the process that made it (halt_on_error, -fno-sanitize-recover)
+# and is written to BUILD/sanitizer-reports/ as well, so that a report from a child process
+# (armcapd or armcap started by a system test, whose stderr the test keeps) is not lost: the
+# run fails when that folder holds any report, and prints them. Suppressions of findings in
+# uninstrumented Debian libraries, each with its reason, are in tests/{lsan,tsan}.supp.
 set -euo pipefail
 
 mode=${1:-}
 top=$(cd "$(dirname "$0")/.." && pwd)
 jobs=${ARMCAP_JOBS:-$(nproc)}
+# -O1: an instrumented heavy file (OpenCV, Eigen, json) took ~35 s of CPU at -O2 with g++;
+# -O1 keeps the IK tests fast enough and the build inside the CI budget.
+flags="-O1 -g -DNDEBUG"
+# ccache keys without the checkout's own path, so that CI's fresh clone in another folder
+# reuses what a developer's sanitizer build here compiled (sources and -I paths are rewritten
+# relative to the top; test files still differ by their -DARMCAP_BINARY_DIR).
+export CCACHE_BASEDIR=${CCACHE_BASEDIR:-$top} CCACHE_NOHASHDIR=${CCACHE_NOHASHDIR:-true}
 
-# Test executables with threads of their own, for TSan (names of tests/*/CMakeLists.txt).
-# Only the ones verified clean so far run by default; ARMCAP_TSAN_ALL=1 adds the rest
-# (daemon_core_test, test_hal_replay, test_hal_recorder, api_unit_test), not yet checked.
-tsan_tests=(daemon_system_test daemon_storage_test daemon_jobs_test)
+# Prints every report in $1 and fails when there is one.
+check_reports() {
+  local dir=$1 found=0
+  for report in "$dir"/*; do
+    [ -e "$report" ] || continue
+    found=1
+    echo "==== sanitizer report $report" >&2
+    cat "$report" >&2
+  done
+  [ $found = 0 ] || { echo "sanitize: reports in $dir" >&2; return 1; }
+}
+
+# The build targets that the tests labelled $2 (a ctest -L regex) need in build folder $1,
+# one a line; "all" when a test names no executable of the build (a script that packages
+# the build, say), so that it gets the whole tree. GoogleTest executables carry their labels
+# in their *_include.cmake (the tests exist only once built); other tests are add_test()s
+# whose arguments name the executables they run (armcap, armcapd, fuzz_replay_*).
+label_targets() {
+  local build=$1 re=$2 defined line exe name arg any
+  defined=$(ninja -C "$build" -t targets all | sed 's/:.*//')
+  while IFS= read -r f; do
+    exe=$(sed -n 's/.*TEST_EXECUTABLE \[==\[\(.*\)\]==\].*/\1/p' "$f")
+    line=$(sed -n 's/.*TEST_PROPERTIES \[==\[LABELS;\([^;]*\);.*/\1/p' "$f")
+    [[ -n "$exe" && "$line" =~ ^($re)$ ]] && echo "${exe##*/}"
+  done < <(find "$build/tests" -name '*_include.cmake')
+  while IFS= read -r line; do
+    name=$(sed -n 's/^set_tests_properties(\[=\[\(.*\)\]=\] PROPERTIES .*LABELS "\([^"]*\)".*/\1 \2/p' <<<"$line")
+    [[ -n "$name" && "${name#* }" =~ ^($re)$ ]] || continue
+    any=0
+    for arg in $(grep -rhF "add_test([=[${name% *}]=]" --include=CTestTestfile.cmake "$build" |
+                 head -1 | tr -d '"()'); do
+      [[ "$arg" == "$build"/* ]] || continue
+      arg=${arg#"$build"/}
+      grep -qxF "$arg" <<<"$defined" && { echo "$arg"; any=1; }
+    done
+    [ $any = 1 ] || echo all
+  done < <(grep -rh "^set_tests_properties" --include=CTestTestfile.cmake "$build")
+}
+
+# Test executables with threads of their own, for TSan (names of tests/*/CMakeLists.txt),
+# "name" or "name:gtest filter" where a finding in a file this script may not fix is
+# waiting for its owner (the filter says which).
+tsan_tests=(
+  daemon_system_test          # event loop (signalfd, posted commands), notify
+  # The batching SampleWriter thread. Left out: KillNineNeverLosesCommittedSamples, one
+  # thread and a forked writer (nothing for TSan), which kills the child 20-170 ms after the
+  # fork: under TSan on a loaded machine the child had not committed its first batch yet
+  # (tests/daemon/storage_test.cpp:370, frame == 0).
+  "daemon_storage_test:-StorageTest.KillNineNeverLosesCommittedSamples"
+  daemon_jobs_test            # the JobRunner thread
+  daemon_core_test            # session machine, camera backends' threads
+  daemon_capture_test         # the capture thread with a scripted camera
+  test_hal_replay             # Camera's delivery thread over a recording
+  test_hal_recorder           # ... over the recorder
+  test_hal_gpio               # the sim GPIO FIFO reader
+  fuzz_regressions_api_test   # request handling on the API's worker threads
+  # ApiServer's worker pool. Left out: StopEndsAWaitingRequestAt503, whose FakeBackend
+  # writes pendingStop on an HTTP worker (tests/api/api_server_test.cpp:31) while the test
+  # polls it unlocked (:120), a data race in the test itself.
+  "api_unit_test:-ApiServerFake.StopEndsAWaitingRequestAt503"
+)
+# The real armcapd (TSan-built too) under the system tests: capture, writer, job and API
+# threads together. Minutes each under TSan (RecordTwentySeconds... alone ~260 s on the
+# loaded 2-core machine), so not in CI; ARMCAP_TSAN_ALL=1 runs them.
+tsan_daemon_tests=(api_system_test daemon_armcapd_system_test
+                   faults_storage_test faults_camera_test faults_job_test)
 if [ "${ARMCAP_TSAN_ALL:-0}" = 1 ]; then
-  tsan_tests+=(daemon_core_test test_hal_replay test_hal_recorder api_unit_test)
+  tsan_tests+=("${tsan_daemon_tests[@]}")
 fi
 
 case "$mode" in
   asan)
     build=${ARMCAP_ASAN_BUILD_DIR:-$top/build-asan}
-    labels=${ARMCAP_SANITIZE_LABELS-unit|golden}
-    # -O1: an instrumented heavy file (OpenCV, Eigen, json) took ~35 s of CPU at -O2 with g++;
-    # -O1 keeps the IK tests fast enough and the build inside the CI budget.
+    labels=${ARMCAP_SANITIZE_LABELS-unit|golden|system}
+    # Left out by default: CameraSim.RealTimePacesFramesAtTheirTimestamps reads the paced sim
+    # camera with a 200 ms timeout, and an instrumented render of one frame took longer on
+    # the loaded 2-core machine (tests/sim/camera_sim_test.cpp:123, Timeout != Frame); a
+    # timing bound, not a memory finding.
+    exclude=${ARMCAP_SANITIZE_EXCLUDE-^CameraSim\.RealTimePacesFramesAtTheirTimestamps\$}
     cmake -S "$top" -B "$build" -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo -DARMCAP_SANITIZE=ON \
-      -DCMAKE_CXX_FLAGS_RELWITHDEBINFO="-O1 -g -DNDEBUG"
-    cmake --build "$build" -j "$jobs"
-    export ASAN_OPTIONS=${ASAN_OPTIONS:-abort_on_error=1:detect_leaks=1:strict_string_checks=1}
-    export UBSAN_OPTIONS=${UBSAN_OPTIONS:-halt_on_error=1:print_stacktrace=1}
-    label_args=()
-    [ -z "$labels" ] || label_args=(-L "$labels")
-    ctest --test-dir "$build" --output-on-failure -j "$jobs" "${label_args[@]}"
+      -DCMAKE_CXX_FLAGS_RELWITHDEBINFO="$flags"
+    # Only what the chosen labels run: the unit tests alone skip the armcap CLI and armcapd,
+    # whose json/httplib-heavy files cost the most to instrument.
+    targets=()
+    if [ -n "$labels" ]; then
+      mapfile -t targets < <(label_targets "$build" "$labels" | sort -u)
+      [[ " ${targets[*]} " != *" all "* ]] || targets=()
+    fi
+    cmake --build "$build" -j "$jobs" ${targets[@]:+--target "${targets[@]}"}
+    reports=$build/sanitizer-reports
+    rm -rf "$reports"
+    mkdir -p "$reports"
+    export ASAN_OPTIONS=${ASAN_OPTIONS:-abort_on_error=1:detect_leaks=1:strict_string_checks=1:log_path=$reports/asan}
+    export UBSAN_OPTIONS=${UBSAN_OPTIONS:-halt_on_error=1:print_stacktrace=1:log_path=$reports/ubsan}
+    export LSAN_OPTIONS=${LSAN_OPTIONS:-suppressions=$top/tests/lsan.supp:print_suppressions=0}
+    args=(--output-on-failure -j "$jobs")
+    [ -z "$labels" ] || args+=(-L "$labels")
+    [ -z "$exclude" ] || args+=(-E "$exclude")
+    status=0
+    ctest --test-dir "$build" "${args[@]}" || status=1
+    check_reports "$reports" || status=1
+    exit $status
     ;;
   tsan)
     build=${ARMCAP_TSAN_BUILD_DIR:-$top/build-tsan}
     cmake -S "$top" -B "$build" -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo -DARMCAP_TSAN=ON \
-      -DCMAKE_CXX_FLAGS_RELWITHDEBINFO="-O1 -g -DNDEBUG"
+      -DCMAKE_CXX_FLAGS_RELWITHDEBINFO="$flags"
     # Only the executables this tree defines (a listing, not grep -q on a pipe: pipefail).
     defined=$(ninja -C "$build" -t targets all)
     present=()
-    for t in "${tsan_tests[@]}"; do
-      grep -q "^$t:" <<<"$defined" && present+=("$t")
+    for entry in "${tsan_tests[@]}"; do
+      grep -q "^${entry%%:*}:" <<<"$defined" && present+=("$entry")
     done
-    cmake --build "$build" -j "$jobs" --target "${present[@]}"
+    targets=("${present[@]%%:*}")
+    [ "${ARMCAP_TSAN_ALL:-0}" != 1 ] || targets+=(armcapd)
+    cmake --build "$build" -j "$jobs" --target "${targets[@]}"
+    reports=$build/sanitizer-reports
+    rm -rf "$reports"
+    mkdir -p "$reports"
     # second_deadlock_stack: both stacks of a lock-order inversion; halt: one report fails.
-    export TSAN_OPTIONS=${TSAN_OPTIONS:-halt_on_error=1:second_deadlock_stack=1}
+    export TSAN_OPTIONS=${TSAN_OPTIONS:-halt_on_error=1:second_deadlock_stack=1:suppressions=$top/tests/tsan.supp:log_path=$reports/tsan}
     status=0
-    for t in "${present[@]}"; do
+    for entry in "${present[@]}"; do
+      t=${entry%%:*}
+      filter=()
+      [ "$entry" = "$t" ] || filter=("--gtest_filter=${entry#*:}")
       binary=$(find "$build/tests" -type f -name "$t" -perm -u+x | head -1)
-      echo "tsan: $t"
-      "$binary" --gtest_brief=1 || { echo "tsan: $t FAILED" >&2; status=1; }
+      echo "tsan: $t ${filter[*]}"
+      "$binary" --gtest_brief=1 "${filter[@]}" || { echo "tsan: $t FAILED" >&2; status=1; }
     done
+    check_reports "$reports" || status=1
     exit $status
     ;;
   *)
