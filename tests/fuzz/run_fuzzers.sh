@@ -38,11 +38,17 @@ fuzz_one() {
   [ -f "$top/tests/fuzz/dict/$target.dict" ] && dict=(-dict="$top/tests/fuzz/dict/$target.dict")
   # -timeout: one input slower than 10 s is a hang; -rss_limit_mb: a parser allocating
   # gigabytes for a small input is a finding too. Leak detection stays on (ASan default).
-  # -reload=0: the corpus is not re-read while fuzzing, so the run depends on the seed only.
-  "$binary" "${dict[@]}" -seed="$seed" -reload=0 -max_total_time="$seconds" -timeout=10 \
-    -rss_limit_mb=2048 -max_len=65536 -print_final_stats=1 -artifact_prefix="$work/crashes/" \
-    "$work/corpus" \
-    >"$work/log.txt" 2>&1 || status=$?
+  # -reload=0: the corpus is not re-read while fuzzing. -use_cmp=0 with a fixed seed:
+  # libFuzzer feeds compared values back into its mutations, and some are stack addresses
+  # (ASLR), so without it two seed-1 runs of fuzz_trc parted after 27,870 inputs; with it
+  # they are identical, also under another environment and folder. A random seed (0) keeps
+  # the comparison feedback for hunting. fuzz_api stays a smoke test: the server's threads
+  # and timeouts make its runs differ whatever the seed.
+  local replay=()
+  [ "$seed" != 0 ] && replay=(-use_cmp=0)
+  "$binary" "${dict[@]}" "${replay[@]}" -seed="$seed" -reload=0 -max_total_time="$seconds" \
+    -timeout=10 -rss_limit_mb=2048 -max_len=65536 -print_final_stats=1 \
+    -artifact_prefix="$work/crashes/" "$work/corpus" >"$work/log.txt" 2>&1 || status=$?
   local runs cov
   runs=$(sed -n 's/^stat::number_of_executed_units: *//p' "$work/log.txt" | tail -1)
   cov=$(grep -o 'cov: [0-9]*' "$work/log.txt" | tail -1 | cut -d' ' -f2)
