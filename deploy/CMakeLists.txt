@@ -1,6 +1,7 @@
 # deploy: what an installer puts on a kiosk box, and the Debian package that carries it.
 #   systemd/  armcapd.service, sysusers.d entry     udev/  camera and gpiochip rules
 #   debian/   maintainer scripts                    bootstrap.sh, demo.sh  developer set-up
+#   man/      armcap(1), armcapd(8)
 include(GNUInstallDirs)
 
 set(ARMCAP_UNIT_DIR "/lib/systemd/system" CACHE PATH "Where armcapd.service is installed")
@@ -26,6 +27,16 @@ add_custom_command(OUTPUT ${CMAKE_CURRENT_BINARY_DIR}/changelog.gz
   DEPENDS debian/changelog)
 add_custom_target(deploy_changelog ALL DEPENDS ${CMAKE_CURRENT_BINARY_DIR}/changelog.gz)
 install(FILES ${CMAKE_CURRENT_BINARY_DIR}/changelog.gz DESTINATION ${CMAKE_INSTALL_DOCDIR})
+# Man pages, gzipped the same way (tests/deploy/check_man_pages.sh keeps them in step with --help).
+foreach(page armcap.1 armcapd.8)
+  string(REGEX REPLACE ".*\\." "" section ${page})
+  add_custom_command(OUTPUT ${CMAKE_CURRENT_BINARY_DIR}/${page}.gz
+    COMMAND gzip -n -9 -c ${CMAKE_CURRENT_SOURCE_DIR}/man/${page} > ${CMAKE_CURRENT_BINARY_DIR}/${page}.gz
+    DEPENDS man/${page})
+  list(APPEND ARMCAP_MAN_PAGES ${CMAKE_CURRENT_BINARY_DIR}/${page}.gz)
+  install(FILES ${CMAKE_CURRENT_BINARY_DIR}/${page}.gz DESTINATION ${CMAKE_INSTALL_MANDIR}/man${section})
+endforeach()
+add_custom_target(deploy_man_pages ALL DEPENDS ${ARMCAP_MAN_PAGES})
 
 # Debian package: cpack -G DEB in the build folder gives armcap_<version>_<arch>.deb.
 set(CPACK_PACKAGE_NAME armcap)

@@ -5,6 +5,13 @@ if(TARGET armcapd)
                    ${PROJECT_SOURCE_DIR}/deploy/systemd/armcapd.service.in $<TARGET_FILE:armcapd>)
   set_tests_properties(deploy.unit_verify_and_security PROPERTIES LABELS system TIMEOUT 60)
 endif()
+# The man pages render cleanly and name every command and option the programs' --help shows.
+if(TARGET armcapd AND TARGET armcap)
+  add_test(NAME deploy.man_pages_match_help
+           COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/check_man_pages.sh
+                   ${PROJECT_SOURCE_DIR}/deploy/man $<TARGET_FILE:armcap> $<TARGET_FILE:armcapd>)
+  set_tests_properties(deploy.man_pages_match_help PROPERTIES LABELS system TIMEOUT 60)
+endif()
 # Builds armcap_<version>_<arch>.deb from this build tree and checks contents, metadata and
 # lintian (findings explained in lintian-explained.txt).
 add_test(NAME deploy.debian_package

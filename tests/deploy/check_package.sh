@@ -20,7 +20,8 @@ contents=$(dpkg-deb -c "$deb")
 for path in ./usr/bin/armcap ./usr/sbin/armcapd ./lib/systemd/system/armcapd.service \
             ./lib/udev/rules.d/60-armcap-camera.rules ./lib/udev/rules.d/61-armcap-gpio.rules \
             ./usr/lib/sysusers.d/armcap.conf ./etc/armcap/armcapd.toml \
-            ./usr/share/doc/armcap/README.md; do
+            ./usr/share/doc/armcap/README.md ./usr/share/man/man1/armcap.1.gz \
+            ./usr/share/man/man8/armcapd.8.gz; do
   echo "$contents" | grep -q " $path\$" || { echo "missing from the package: $path" >&2; fail=1; }
 done
 
