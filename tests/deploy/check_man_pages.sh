@@ -11,7 +11,9 @@ armcapd=$3
 fail=0
 
 for page in "$man_dir/armcap.1" "$man_dir/armcapd.8"; do
-  warnings=$(LC_ALL=C.UTF-8 MANWIDTH=80 man --warnings -E UTF-8 -l -Tutf8 -Z "$page" 2>&1 >/dev/null || true)
+  # groff itself (groff-base, which deploy/bootstrap.sh installs), not man: minimal Debian
+  # images have no man-db.
+  warnings=$(groff -man -Tutf8 -ww -z "$page" 2>&1 || true)
   if [ -n "$warnings" ]; then
     echo "$(basename "$page"): groff warnings:" >&2
     echo "$warnings" >&2
