@@ -9,6 +9,8 @@
 # ARMCAP_ASAN_BUILD_DIR / ARMCAP_TSAN_BUILD_DIR   build folders (default build-asan, build-tsan)
 # ARMCAP_SANITIZE_LABELS   ctest label regex for asan (default "unit|golden|system"; "" = all)
 # ARMCAP_SANITIZE_EXCLUDE  ctest -E regex of tests asan leaves out (default: see below)
+# ARMCAP_SANITIZE_SKIP     test executables asan does not build (space-separated); their
+#                          tests, never built, carry no label and so do not run
 # ARMCAP_TSAN_ALL=1        tsan also runs the tests that start the real armcapd (slow, below)
 # ARMCAP_JOBS              parallel compile and test jobs
 #
@@ -115,7 +117,10 @@ case "$mode" in
     # whose json/httplib-heavy files cost the most to instrument.
     targets=()
     if [ -n "$labels" ]; then
-      mapfile -t targets < <(label_targets "$build" "$labels" | sort -u)
+      skip=" ${ARMCAP_SANITIZE_SKIP:-} "
+      while IFS= read -r t; do
+        [[ "$skip" == *" $t "* ]] || targets+=("$t")
+      done < <(label_targets "$build" "$labels" | sort -u)
       [[ " ${targets[*]} " != *" all "* ]] || targets=()
     fi
     cmake --build "$build" -j "$jobs" ${targets[@]:+--target "${targets[@]}"}
