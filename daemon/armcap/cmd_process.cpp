@@ -19,11 +19,12 @@ int runProcess(int argc, char** argv) {
       "filtering and constrained IK. Writes markers.trc, angles.csv, angles.mot and "
       "report.json into --out.",
       argv[0]};
-  std::string input, outDir, configPath, side, sex;
+  std::string input, outDir, configPath, side, sex, cameraJson;
   std::optional<double> upperArm_m, forearm_m, height_m, mass_kg;
   std::string depthSampling;
   bool quiet = false;
-  app.add_option("INPUT", input, "recording directory (rgb.txt, depth.txt, camera.json)")
+  app.add_option("INPUT", input,
+                 "recording directory (rgb.txt, depth.txt, camera.json) or OpenNI2 .oni file")
       ->required();
   app.add_option("--out", outDir, "output directory (created if needed)")->required();
   app.add_option("--side", side, "arm that moves (overrides subject.json)")
@@ -44,6 +45,10 @@ int runProcess(int argc, char** argv) {
                  "marker depth: plane (robust plane over the quad), median, or paper (centre "
                  "pixel, 3x3 mean when missing)")
       ->check(CLI::IsMember({"plane", "median", "paper"}));
+  app.add_option("--camera-json", cameraJson,
+                 "for an .oni input: camera.json (recording.md) with the intrinsics and "
+                 "body_from_camera the .oni cannot carry")
+      ->check(CLI::ExistingFile);
   app.add_flag("--quiet", quiet, "no progress on stderr");
   if (const int code = parseArguments(app, argc, argv); code >= 0) return code;
 
@@ -60,6 +65,7 @@ int runProcess(int argc, char** argv) {
     if (!sex.empty()) settings.subject.sex = sex == "male" ? algo::Sex::Male : algo::Sex::Female;
     if (!depthSampling.empty())
       settings.markers.depth.sampling = algo::depthSamplingFromString(depthSampling.c_str());
+    settings.cameraJsonPath = cameraJson;
 
     // One progress line per stage (tracking, then the trajectory stage's steps).
     std::optional<Progress> progress;

@@ -4,6 +4,7 @@
 
 #include <armcap/daemon/camera_factory.h>
 #include <armcap/hal/camera_replay.h>
+#include <armcap/hal/recording.h>
 
 #include <nlohmann/json.hpp>
 
@@ -25,8 +26,6 @@ double secondsSince(Clock::time_point start) {
   return std::chrono::duration<double>(Clock::now() - start).count();
 }
 
-// subject.json of the recording, then the overrides (flags or config), into the trajectory
-// stage's SubjectInfo.
 // Same rule as the camera factory: "*.oni" (any case) or "file://..." is an OpenNI2 file.
 bool isOniPath(const std::string& path) {
   if (path.rfind("file://", 0) == 0) return true;
@@ -36,6 +35,26 @@ bool isOniPath(const std::string& path) {
   return ext == ".oni";
 }
 
+// What an .oni cannot carry, from a camera.json (recording.md) the user gives: the
+// intrinsics the stream was taken with (OpenNI2 only knows the lens angle and derives
+// fx/fy from it) and the installation rotation. Width and height must be the stream's;
+// depth stays in the stream's own units (depth_factor of the file is not used).
+hal::CameraInfo withCameraJson(hal::CameraInfo info, const std::string& path) {
+  const hal::Result<hal::CameraInfo> file = hal::readCameraJson(path);
+  if (!file) throw ProcessError(file.status().message());
+  const hal::Intrinsics& given = file.value().intrinsics;
+  if (given.width != info.intrinsics.width || given.height != info.intrinsics.height)
+    throw ProcessError(path + ": " + std::to_string(given.width) + "x" +
+                       std::to_string(given.height) + " does not match the recording's " +
+                       std::to_string(info.intrinsics.width) + "x" +
+                       std::to_string(info.intrinsics.height) + " frames");
+  info.intrinsics = given;
+  if (file.value().bodyFromCamera) info.bodyFromCamera = file.value().bodyFromCamera;
+  return info;
+}
+
+// subject.json of the recording, then the overrides (flags or config), into the trajectory
+// stage's SubjectInfo.
 SubjectInfo resolveSubject(const std::optional<hal::SubjectInfo>& file,
                            const SubjectOverrides& overrides, const std::string& directory) {
   SubjectInfo subject;
@@ -140,6 +159,13 @@ ProcessResult processRecording(const std::string& recordingDir, const std::strin
     camera = std::move(directory);
   }
   if (const hal::Status s = camera->open(); !s) throw ProcessError(s.message());
+  hal::CameraInfo cameraInfo = camera->info();
+  if (!settings.cameraJsonPath.empty()) {
+    if (replay)
+      throw ProcessError("--camera-json is for .oni inputs: " + recordingDir +
+                         " has its own camera.json");
+    cameraInfo = withCameraJson(cameraInfo, settings.cameraJsonPath);
+  }
   const SubjectInfo subject = resolveSubject(replay ? replay->recording().subject : std::nullopt,
                                              settings.subject, recordingDir);
   if (replay && replay->pairedFrameCount() == 0)
@@ -150,7 +176,7 @@ ProcessResult processRecording(const std::string& recordingDir, const std::strin
   result.markerSettings = markerSettings;
   std::optional<MarkerPipeline> markers;
   try {
-    markers.emplace(camera->info(), markerSettings);
+    markers.emplace(cameraInfo, markerSettings);
   } catch (const std::invalid_argument& e) {
     throw ProcessError(std::string("marker settings: ") + e.what());
   }

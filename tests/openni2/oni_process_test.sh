@@ -5,10 +5,16 @@
 #
 # Usage: oni_process_test.sh ARMCAP OPENNI2_SANDBOX
 #
-# What an .oni cannot carry, the directory is given too, so that the two inputs are the same
-# data: camera.json gets the intrinsics OpenNI2 reports for the virtual device (from its
-# FOV, hal/openni2/openni2_support.cpp) and no body_from_camera (the default mounting is used
-# for both), and subject.json's side and lengths go to the .oni run as flags.
+# An .oni carries no subject, no installation rotation and only the lens angle. Two checks:
+# 1. --camera-json: the .oni run is given the recording's own camera.json (the simulator's
+#    intrinsics and its 15-degree tilt in body_from_camera) and must give the angles of the
+#    untouched directory.
+# 2. Without it: the directory is given what the .oni carries, so that the two inputs are the
+#    same data: camera.json gets the intrinsics OpenNI2 reports for the virtual device (from
+#    its FOV, hal/openni2/openni2_support.cpp) and no body_from_camera (the default mounting
+#    is used for both).
+# subject.json's side and lengths go to the .oni runs as flags. Wrong uses of --camera-json
+# (a directory input, a file of another frame size) must fail with one line.
 #
 # Compared on the time offset from the first sample (the Recorder restarts the clock at 0),
 # up to 0.5 s before the directory's last sample: the driver loops the recording, so the
@@ -26,6 +32,9 @@ trap 'rm -rf "$work"' EXIT INT TERM
 # time offsets; 8 s covers the load and one full pass on a loaded box (checked below).
 LD_LIBRARY_PATH="$sandbox" ARMCAP_VCAM_RECORDING="$work/rec" \
   "$armcap" cameras --seconds 8 --min-rate 5 --record-oni "$work/session.oni" >"$work/cameras.txt"
+
+cp "$work/rec/camera.json" "$work/camera-recorded.json"
+"$armcap" process "$work/rec" --out "$work/out-dir-recorded" --quiet
 
 python3 - "$work/rec" <<'EOF'
 import json, math, struct, sys
@@ -47,8 +56,29 @@ EOF
 # shellcheck disable=SC2046
 LD_LIBRARY_PATH="$sandbox" "$armcap" process "$work/session.oni" --out "$work/out-oni" --quiet \
   $(cat "$work/flags")
+# shellcheck disable=SC2046
+LD_LIBRARY_PATH="$sandbox" "$armcap" process "$work/session.oni" --out "$work/out-oni-json" \
+  --quiet --camera-json "$work/camera-recorded.json" $(cat "$work/flags")
 
-python3 - "$work/out-dir/angles.csv" "$work/out-oni/angles.csv" <<'EOF'
+# One line and exit 1 for the wrong uses.
+expect_refused() {  # EXPECTED_TEXT COMMAND...
+  expected=$1
+  shift
+  if LD_LIBRARY_PATH="$sandbox" "$@" >"$work/refused.txt" 2>&1; then
+    echo "FAIL: accepted: $*"
+    exit 1
+  fi
+  grep -q "$expected" "$work/refused.txt" || { echo "FAIL: no '$expected' in:"; cat "$work/refused.txt"; exit 1; }
+  [ "$(wc -l <"$work/refused.txt")" -eq 1 ] || { echo "FAIL: more than one line:"; cat "$work/refused.txt"; exit 1; }
+  echo "ok   refused: $(cat "$work/refused.txt")"
+}
+expect_refused "is for .oni inputs" \
+  "$armcap" process "$work/rec" --out "$work/x" --quiet --camera-json "$work/camera-recorded.json"
+sed 's/"width": *640/"width": 320/' "$work/camera-recorded.json" >"$work/camera-320.json"
+expect_refused "does not match" \
+  "$armcap" process "$work/session.oni" --out "$work/x" --quiet --camera-json "$work/camera-320.json"
+
+cat >"$work/compare.py" <<'EOF'
 import csv, math, sys
 def load(path):
     rows = list(csv.reader(open(path)))
@@ -80,3 +110,8 @@ for j in range(1, len(header)):
           % ("ok  " if ok else "FAIL", header[j], rms, worst, len(d), len(directory), len(oni)))
 sys.exit(1 if failed else 0)
 EOF
+
+echo "--camera-json: the .oni with the recording's camera.json against the untouched directory"
+python3 "$work/compare.py" "$work/out-dir-recorded/angles.csv" "$work/out-oni-json/angles.csv"
+echo "without it: the .oni against the directory given what an .oni carries"
+python3 "$work/compare.py" "$work/out-dir/angles.csv" "$work/out-oni/angles.csv"

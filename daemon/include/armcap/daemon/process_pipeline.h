@@ -38,6 +38,9 @@ struct ProcessSettings {
   TrajectorySettings trajectory;   ///< [pipeline]
   SubjectOverrides subject;        ///< [subject], then the flags
   double maxPairGap_s = 0.02;      ///< colour/depth pairing window (recording.md)
+  /// .oni inputs only: a camera.json whose intrinsics and body_from_camera replace what
+  /// OpenNI2 reports ("" = OpenNI2's FOV-derived intrinsics and the default mounting).
+  std::string cameraJsonPath;
 };
 
 /// Reads a TOML file into settings (values absent from the file keep what settings holds).
