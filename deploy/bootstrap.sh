@@ -34,7 +34,7 @@ packages=(
   libeigen3-dev libnlopt-cxx-dev libgpiod-dev libsystemd-dev libsqlite3-dev
   libcpp-httplib-dev nlohmann-json3-dev libtomlplusplus-dev libcli11-dev
   libgtest-dev libgmock-dev libbenchmark-dev
-  librsvg2-bin poppler-utils
+  librsvg2-bin poppler-utils groff-base   # marker sheet renders; man page check
   clang-14 libclang-rt-14-dev
   sqlite3 systemd
   chromium openssl curl          # tests/api: headless dashboard test, TLS certificate, curl

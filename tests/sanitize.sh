@@ -8,7 +8,7 @@
 #
 # ARMCAP_ASAN_BUILD_DIR / ARMCAP_TSAN_BUILD_DIR   build folders (default build-asan, build-tsan)
 # ARMCAP_SANITIZE_LABELS   ctest label regex for asan (default "unit|golden|system"; "" = all)
-# ARMCAP_SANITIZE_EXCLUDE  ctest -E regex of tests asan leaves out (default: see below)
+# ARMCAP_SANITIZE_EXCLUDE  ctest -E regex of tests asan leaves out (default: none)
 # ARMCAP_SANITIZE_SKIP     test executables asan does not build (space-separated); their
 #                          tests, never built, carry no label and so do not run
 # ARMCAP_TSAN_ALL=1        tsan also runs the tests that start the real armcapd (slow, below)
@@ -76,11 +76,7 @@ label_targets() {
 # waiting for its owner (the filter says which).
 tsan_tests=(
   daemon_system_test          # event loop (signalfd, posted commands), notify
-  # The batching SampleWriter thread. Left out: KillNineNeverLosesCommittedSamples, one
-  # thread and a forked writer (nothing for TSan), which kills the child 20-170 ms after the
-  # fork: under TSan on a loaded machine the child had not committed its first batch yet
-  # (tests/daemon/storage_test.cpp:370, frame == 0).
-  "daemon_storage_test:-StorageTest.KillNineNeverLosesCommittedSamples"
+  daemon_storage_test         # the batching SampleWriter thread
   daemon_jobs_test            # the JobRunner thread
   daemon_core_test            # session machine, camera backends' threads
   daemon_capture_test         # the capture thread with a scripted camera
@@ -88,10 +84,7 @@ tsan_tests=(
   test_hal_recorder           # ... over the recorder
   test_hal_gpio               # the sim GPIO FIFO reader
   fuzz_regressions_api_test   # request handling on the API's worker threads
-  # ApiServer's worker pool. Left out: StopEndsAWaitingRequestAt503, whose FakeBackend
-  # writes pendingStop on an HTTP worker (tests/api/api_server_test.cpp:31) while the test
-  # polls it unlocked (:120), a data race in the test itself.
-  "api_unit_test:-ApiServerFake.StopEndsAWaitingRequestAt503"
+  api_unit_test               # ApiServer's worker pool
 )
 # The real armcapd (TSan-built too) under the system tests: capture, writer, job and API
 # threads together. Minutes each under TSan (RecordTwentySeconds... alone ~260 s on the
@@ -106,11 +99,7 @@ case "$mode" in
   asan)
     build=${ARMCAP_ASAN_BUILD_DIR:-$top/build-asan}
     labels=${ARMCAP_SANITIZE_LABELS-unit|golden|system}
-    # Left out by default: CameraSim.RealTimePacesFramesAtTheirTimestamps reads the paced sim
-    # camera with a 200 ms timeout, and an instrumented render of one frame took longer on
-    # the loaded 2-core machine (tests/sim/camera_sim_test.cpp:123, Timeout != Frame); a
-    # timing bound, not a memory finding.
-    exclude=${ARMCAP_SANITIZE_EXCLUDE-^CameraSim\.RealTimePacesFramesAtTheirTimestamps\$}
+    exclude=${ARMCAP_SANITIZE_EXCLUDE-}
     cmake -S "$top" -B "$build" -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo -DARMCAP_SANITIZE=ON \
       -DCMAKE_CXX_FLAGS_RELWITHDEBINFO="$flags"
     # Only what the chosen labels run: the unit tests alone skip the armcap CLI and armcapd,

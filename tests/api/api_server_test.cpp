@@ -8,6 +8,7 @@
 
 #include <unistd.h>
 
+#include <atomic>
 #include <chrono>
 #include <filesystem>
 #include <fstream>
@@ -28,7 +29,12 @@ class FakeBackend : public ApiBackend {
     return s;
   }
   void startSession(CommandReplyFn reply) override { reply({CommandOutcome::Accepted, "", 7}); }
-  void stopSession(CommandReplyFn reply) override { pendingStop = std::move(reply); }
+  // On an HTTP worker thread while the test polls stopRequested: the flag publishes the
+  // write of pendingStop (the test reads pendingStop only after it saw the flag).
+  void stopSession(CommandReplyFn reply) override {
+    pendingStop = std::move(reply);
+    stopRequested = true;
+  }
   void processSession(int64_t, CommandReplyFn reply) override {
     reply({CommandOutcome::NotFound, "no session", 0});
   }
@@ -36,6 +42,7 @@ class FakeBackend : public ApiBackend {
     reply({CommandOutcome::Conflict, "session " + std::to_string(id) + " is recording", id});
   }
   CommandReplyFn pendingStop;  // called late by the test: must stay safe
+  std::atomic<bool> stopRequested{false};
 };
 
 class ApiServerFake : public ::testing::Test {
@@ -117,7 +124,7 @@ TEST_F(ApiServerFake, StopEndsAWaitingRequestAt503) {
       body = res->body;
     }
   });
-  while (!backend_.pendingStop) std::this_thread::sleep_for(std::chrono::milliseconds(5));
+  while (!backend_.stopRequested) std::this_thread::sleep_for(std::chrono::milliseconds(5));
   const auto t0 = std::chrono::steady_clock::now();
   server.stop();
   caller.join();

@@ -5,6 +5,7 @@
 #include <gtest/gtest.h>
 #include <sqlite3.h>
 
+#include <poll.h>
 #include <signal.h>
 #include <sys/wait.h>
 #include <unistd.h>
@@ -351,12 +352,18 @@ TEST_F(StorageTest, KillNineNeverLosesCommittedSamples) {
       }
     }
     ::close(pipeFds[1]);
-    ::usleep(20000 + random() % 150000);
+    // The kill lands at a random moment after the child's first commit: killed before it
+    // (a slow sanitizer build, a loaded machine), a round would prove nothing.
+    int64_t reported = firstFrame;
+    int64_t value = 0;
+    pollfd firstCommit{pipeFds[0], POLLIN, 0};
+    if (::poll(&firstCommit, 1, 10000) == 1 &&
+        ::read(pipeFds[0], &value, sizeof value) == sizeof value)
+      reported = value;
+    ::usleep(random() % 150000);
     ::kill(child, SIGKILL);
     int status = 0;
     ::waitpid(child, &status, 0);
-    int64_t reported = firstFrame;
-    int64_t value = 0;
     while (::read(pipeFds[0], &value, sizeof value) == sizeof value) reported = value;
     ::close(pipeFds[0]);
 

@@ -120,10 +120,13 @@ TEST(CameraSim, RealTimePacesFramesAtTheirTimestamps) {
   const double t0 = monotonicNow_s();
   ASSERT_TRUE(camera.start());
   Frame f;
-  for (int i = 0; i < 10; ++i) ASSERT_EQ(camera.read(f, 200), ReadStatus::Frame);
-  // Frame 9 is due 0.3 s after start() at exactly 30 Hz (generous upper bound: CI load).
+  // A generous read timeout: an ASan build on a loaded machine renders a frame in well over
+  // 200 ms; the elapsed-time bounds below are what checks the pacing.
+  for (int i = 0; i < 10; ++i) ASSERT_EQ(camera.read(f, 2000), ReadStatus::Frame);
+  // Frame 9 is due 0.3 s after start() at exactly 30 Hz (generous upper bound: CI load and
+  // sanitizer builds).
   EXPECT_GT(monotonicNow_s() - t0, 0.295);
-  EXPECT_LT(monotonicNow_s() - t0, 1.5);
+  EXPECT_LT(monotonicNow_s() - t0, 3.0);
   // A host too slow to keep up loses frames, as with a real Kinect: the timestamps stay on
   // the 30 Hz grid and the 10th delivered frame is at least the 10th slot.
   EXPECT_GE(f.deviceTime_s, 9 / 30.0 - 1e-9);
