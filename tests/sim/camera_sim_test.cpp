@@ -131,7 +131,14 @@ TEST(CameraSim, RealTimePacesFramesAtTheirTimestamps) {
   // the 30 Hz grid and the 10th delivered frame is at least the 10th slot.
   EXPECT_GE(f.deviceTime_s, 9 / 30.0 - 1e-9);
   EXPECT_NEAR(std::remainder(f.deviceTime_s * 30.0, 1.0), 0.0, 1e-6);
-  EXPECT_EQ(camera.read(f, 0), ReadStatus::Timeout);  // next one is not due yet
+  // The next frame is not due yet: read(0) times out. Unless this host renders slower than
+  // 30 Hz (an ASan build took longer than a frame period): then it is already due, and
+  // returning it at once is right too. start() came after t0, so the next frame is due no
+  // earlier than t0 + its device time (exact 30 Hz with ideal effects).
+  const double nextDue_s = f.deviceTime_s + 1 / 30.0;
+  const bool notDueYet = monotonicNow_s() - t0 < nextDue_s - 0.005;
+  const ReadStatus next = camera.read(f, 0);
+  if (notDueYet) EXPECT_EQ(next, ReadStatus::Timeout);
 }
 
 class ControlFifo : public ::testing::Test {
