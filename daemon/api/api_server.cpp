@@ -415,7 +415,10 @@ void ApiServer::Impl::installHooks() {
         }
       });
 
-  server->set_logger([this](const httplib::Request&, const httplib::Response& res) {
+  // Counted before the response goes out (httplib calls the post-routing handler with the
+  // final status, then writes): its logger runs after the write, so a client's next request,
+  // on another worker, could scrape /metrics before its previous request was counted.
+  server->set_post_routing_handler([this](const httplib::Request&, httplib::Response& res) {
     std::lock_guard<std::mutex> lock(countersMutex);
     ++counters.requestsByStatus[res.status];
   });
