@@ -43,8 +43,6 @@ std::shared_ptr<ProtocolScene> makeProtocolScene(const SimCameraSettings& sim) {
   return std::make_shared<ProtocolScene>(scene);
 }
 
-namespace {
-// Same rule as hal::isOniFilePath, here too when the openni2 backend is not built.
 bool isOniPath(const std::string& path) {
   if (path.rfind("file://", 0) == 0) return true;
   if (path.size() < 4) return false;
@@ -52,7 +50,6 @@ bool isOniPath(const std::string& path) {
   for (char& c : ext) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
   return ext == ".oni";
 }
-}  // namespace
 
 hal::Result<std::unique_ptr<hal::Camera>> makeCamera(const CameraSettings& settings) {
   using hal::ErrorCode;

@@ -9,7 +9,6 @@
 #include <nlohmann/json.hpp>
 
 #include <algorithm>
-#include <cctype>
 #include <chrono>
 #include <cmath>
 #include <filesystem>
@@ -24,15 +23,6 @@ using Clock = std::chrono::steady_clock;
 
 double secondsSince(Clock::time_point start) {
   return std::chrono::duration<double>(Clock::now() - start).count();
-}
-
-// Same rule as the camera factory: "*.oni" (any case) or "file://..." is an OpenNI2 file.
-bool isOniPath(const std::string& path) {
-  if (path.rfind("file://", 0) == 0) return true;
-  if (path.size() < 4) return false;
-  std::string ext = path.substr(path.size() - 4);
-  for (char& c : ext) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
-  return ext == ".oni";
 }
 
 // What an .oni cannot carry, from a camera.json (recording.md) the user gives: the

@@ -58,6 +58,10 @@ struct CameraSettings {
 /// not found at build time)").
 hal::Result<std::unique_ptr<hal::Camera>> makeCamera(const CameraSettings& settings);
 
+/// True for a path the "replay" backend hands to OpenNI2: "*.oni" (any case) or "file://...".
+/// The same rule as hal::isOniFilePath, here too when the openni2 backend is not built.
+bool isOniPath(const std::string& path);
+
 /// Every backend name makeCamera() knows, and whether this build has it.
 struct CameraBackendEntry {
   std::string name;
