@@ -116,7 +116,11 @@ case "$mode" in
     reports=$build/sanitizer-reports
     rm -rf "$reports"
     mkdir -p "$reports"
-    export ASAN_OPTIONS=${ASAN_OPTIONS:-abort_on_error=1:detect_leaks=1:strict_string_checks=1:log_path=$reports/asan}
+    # intercept_tls_get_addr=0: with GCC 12's runtime and glibc >= 2.25 the __tls_get_addr
+    # interceptor can take a dynamic TLS block of a dlopen()ed library (OpenNI2 loads its
+    # drivers so) for an old-glibc header and hand LeakSanitizer a bogus range: its tracer
+    # then dies with "Tracer caught signal 11" after the test passed (VirtualCamera.*).
+    export ASAN_OPTIONS=${ASAN_OPTIONS:-abort_on_error=1:detect_leaks=1:strict_string_checks=1:intercept_tls_get_addr=0:log_path=$reports/asan}
     export UBSAN_OPTIONS=${UBSAN_OPTIONS:-halt_on_error=1:print_stacktrace=1:log_path=$reports/ubsan}
     export LSAN_OPTIONS=${LSAN_OPTIONS:-suppressions=$top/tests/lsan.supp:print_suppressions=0}
     args=(--output-on-failure -j "$jobs")

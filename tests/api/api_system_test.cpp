@@ -190,7 +190,16 @@ TEST_F(ApiSystem, SessionLifecycleExportsAndDelete) {
   const json list = body(cli_->Get("/api/v1/sessions?limit=10"));
   ASSERT_EQ(list["sessions"].size(), 1u);
   EXPECT_EQ(list["sessions"][0]["state"], "done");
-  EXPECT_GT(list["sessions"][0]["quality"]["estimated_fraction"].get<double>(), 0.9);
+  // The fraction is the report's own (estimated / all IK samples). Above 0.9 when the camera
+  // kept near 30 Hz; a machine too loaded to render that (ASan on 2 busy cores: 8-15 Hz)
+  // leaves gaps on the 30 Hz grid that are rightly not estimated, so that part is conditional.
+  const json quality = list["sessions"][0]["quality"];
+  const double fraction = quality["estimated_fraction"].get<double>();
+  EXPECT_DOUBLE_EQ(fraction, detail["report"]["ik"]["estimated_samples"].get<double>() /
+                                 detail["report"]["ik"]["samples"].get<double>());
+  EXPECT_GT(fraction, 0.0);
+  EXPECT_LE(fraction, 1.0);
+  if (quality["measured_rate_Hz"].get<double>() >= 25) EXPECT_GT(fraction, 0.9) << quality;
 
   // The files of cli.md with their media types and attachment names.
   const std::string base = "/api/v1/sessions/" + std::to_string(id) + "/";
@@ -300,7 +309,9 @@ TEST_F(ApiSystem, BadRequestsAreFourHundredsWithJsonBodies) {
 }
 
 TEST_F(ApiSystem, MetricsArePrometheusText) {
-  recordProcessedSession(2.5);
+  const int64_t id = recordProcessedSession(2.5);
+  const int64_t sessionSamples =
+      body(cli_->Get("/api/v1/sessions/" + std::to_string(id)))["session"]["samples"];
   cli_->Get("/api/v1/sessions/424242");  // one 404 to count
   const auto res = cli_->Get("/metrics");
   ASSERT_TRUE(res);
@@ -310,7 +321,10 @@ TEST_F(ApiSystem, MetricsArePrometheusText) {
   std::smatch m;
   ASSERT_TRUE(
       std::regex_search(text, m, std::regex("\narmcap_frames_captured_total ([0-9.e+]+)\n")));
-  EXPECT_GT(std::stod(m[1]), 30.0);  // more than a second of frames
+  // Every frame of the 2.5 s session was captured, and more while idle (however many the
+  // machine rendered: this counts, it does not time).
+  EXPECT_GT(sessionSamples, 0);
+  EXPECT_GT(std::stod(m[1]), static_cast<double>(sessionSamples));
   EXPECT_NE(text.find("\narmcap_samples_dropped_total 0\n"), std::string::npos);
   // The simulator sends no bad frame unless told to (tests/faults inject them).
   EXPECT_NE(text.find("\narmcap_frames_wrong_size_total 0\n"), std::string::npos) << text;

@@ -277,14 +277,16 @@ TEST(CameraFaults, StallWhileIdleStaysAFaultAcrossReconnects) {
   EXPECT_EQ(daemon.terminate(), 0) << daemon.log();
 }
 
-// Expectation: `badsize 20` mid-session (about 0.7 s of frames, less than stall_timeout_s):
-// no crash (the tracker used to throw out of the capture thread for such a frame), the 20
+// Expectation: `badsize 20` mid-session (about 0.7 s of frames at 30 Hz, less than
+// stall_timeout_s; raised to 30 s here so that a machine rendering a few frames a second,
+// ASan on loaded cores, still has these 20 pass inside it): no crash (the tracker used to throw out of the capture thread for such a frame), the 20
 // frames are dropped and nothing else (the session's frame numbers have exactly 20 missing),
 // the box stays recording with the recording LED on at every poll, and the session ends
 // normally by the button, not cut short.
 TEST(CameraFaults, AFewWrongSizeFramesAreDroppedAndTheSessionGoesOn) {
   FaultDaemon daemon("badsize");
   daemon.schedule = windowFarFromNow();
+  daemon.cameraConfig = "stall_timeout_s = 30.0\n";
   daemon.start();
   ASSERT_NE(daemon.waitNotify("READY=1"), "") << daemon.log();
   recordThrough(daemon, {"badsize 20"}, 60);  // the 20 come first, then ~2 s of good ones
@@ -309,10 +311,12 @@ TEST(CameraFaults, AFewWrongSizeFramesAreDroppedAndTheSessionGoesOn) {
 // those 30 frames are stored with their markers' image positions and no 3D position, never
 // with a position metres away: every stored position of the session lies within 0.5-3 m of
 // the camera (the simulated subject sits at 1.5 m; random depth lifted by the median
-// fallback lands anywhere in 0.3-8 m). The box stays recording, the session is not cut.
+// fallback lands anywhere in 0.3-8 m). The box stays recording, the session is not cut
+// (stall_timeout_s 30 s: 15 unusable frames stay inside it however slowly they render).
 TEST(CameraFaults, GarbageDepthGivesMissingPositionsNotWrongOnes) {
   FaultDaemon daemon("garbage");
   daemon.schedule = windowFarFromNow();
+  daemon.cameraConfig = "stall_timeout_s = 30.0\n";
   daemon.start();
   ASSERT_NE(daemon.waitNotify("READY=1"), "") << daemon.log();
   // 30 samples after each command: its 15 garbage frames are stored, then 15 good ones, so

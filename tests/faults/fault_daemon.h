@@ -95,6 +95,7 @@ class FaultDaemon {
   std::string stateDir;
   std::string schedule = "immediate";
   std::string watchdogUsec;  ///< "" = WATCHDOG_USEC unset
+  std::string cameraConfig;  ///< lines added to [camera] (e.g. "stall_timeout_s = 30\n")
   std::string extraConfig;   ///< appended verbatim (whole sections)
 
   fs::path dir() const { return dir_; }
@@ -105,7 +106,8 @@ class FaultDaemon {
     {
       std::ofstream config(dir_ / "armcapd.toml");
       config << "[camera]\nbackend = \"sim\"\nseed = 3\ncontrol = \""
-             << (dir_ / "camera.fifo").string() << "\"\nreconnect_interval_s = 1.0\n";
+             << (dir_ / "camera.fifo").string() << "\"\nreconnect_interval_s = 1.0\n"
+             << cameraConfig;
       config << "[gpio]\nbackend = \"sim\"\ncontrol = \"" << (dir_ / "button.fifo").string()
              << "\"\n";
       config << "[storage]\nstate_dir = \"" << stateDir << "\"\n";
