@@ -3,6 +3,9 @@
 
 #include <toml++/toml.h>
 
+#include <arpa/inet.h>
+
+#include <cctype>
 #include <cmath>
 #include <cstdio>
 #include <fstream>
@@ -52,6 +55,56 @@ std::string tomlString(const std::string& s) {
     }
   }
   return out + "\"";
+}
+
+// A host name of valid DNS syntax (RFC 1123): dot-separated labels of 1-63 letters, digits
+// and hyphens, not starting or ending with a hyphen, at most 253 characters, the last label
+// not all digits (so that a mistyped IPv4 address such as "10.0.0.300" is not a name).
+bool isHostName(const std::string& host) {
+  if (host.empty() || host.size() > 253) return false;
+  size_t start = 0;
+  bool lastAllDigits = false;
+  while (start <= host.size()) {
+    size_t end = host.find('.', start);
+    if (end == std::string::npos) end = host.size();
+    const std::string label = host.substr(start, end - start);
+    if (label.empty() || label.size() > 63 || label.front() == '-' || label.back() == '-')
+      return false;
+    for (const char ch : label)
+      if (!std::isalnum(static_cast<unsigned char>(ch)) && ch != '-') return false;
+    lastAllDigits = label.find_first_not_of("0123456789") == std::string::npos;
+    start = end + 1;
+  }
+  return !lastAllDigits;
+}
+
+// [api] listen, from the text alone (no lookup, no bind: those are the API's start, which
+// retries): "" when fine, else what is wrong. ADDRESS is an IPv4 literal, a bracketed IPv6
+// literal, or a host name ("localhost" is one) resolved when the API starts.
+std::string checkListen(const std::string& listen) {
+  const std::string expected = "expected \"ADDRESS:PORT\", got " + quoted(listen);
+  // The port follows the last colon, or for a bracketed IPv6 address the "]:" after it.
+  const bool bracketed = !listen.empty() && listen.front() == '[';
+  const size_t close = bracketed ? listen.find("]:") : std::string::npos;
+  const size_t colon =
+      bracketed ? (close == std::string::npos ? close : close + 1) : listen.rfind(':');
+  if (colon == std::string::npos) return expected;
+  const std::string host = listen.substr(0, colon);
+  const std::string port = listen.substr(colon + 1);
+  if (port.empty() || port.size() > 5 ||
+      port.find_first_not_of("0123456789") != std::string::npos || std::stol(port) > 65535)
+    return "port " + quoted(port) + " is not a number in 0-65535 (0 picks a free port)";
+  if (host.empty()) return expected;
+  unsigned char address[16];
+  if (bracketed) {
+    if (inet_pton(AF_INET6, host.substr(1, host.size() - 2).c_str(), address) == 1) return "";
+    return "address " + quoted(host) + " is not a bracketed IPv6 address such as \"[::1]\"";
+  }
+  if (host.find(':') != std::string::npos)
+    return "address " + quoted(host) + ": an IPv6 address goes in brackets, as in \"[::1]:8080\"";
+  if (inet_pton(AF_INET, host.c_str(), address) == 1 || isHostName(host)) return "";
+  return "address " + quoted(host) +
+         " is not an IPv4 address, a bracketed IPv6 address or a host name";
 }
 
 // Reads one table, remembering which keys it consumed so that leftovers are reported.
@@ -209,14 +262,8 @@ void readConfig(const toml::table& root, const std::string& file, DaemonConfig& 
   api.string("tls_cert", c.api.tlsCert);
   api.string("tls_key", c.api.tlsKey);
   api.rejectUnknown();
-  {
-    const auto colon = c.api.listen.rfind(':');
-    const std::string port = colon == std::string::npos ? "" : c.api.listen.substr(colon + 1);
-    bool ok = colon != std::string::npos && colon > 0 && !port.empty() && port.size() <= 5 &&
-              port.find_first_not_of("0123456789") == std::string::npos;
-    if (ok) ok = std::stol(port) <= 65535;
-    if (!ok) api.fail("listen", "expected \"ADDRESS:PORT\", got " + quoted(c.api.listen));
-  }
+  const std::string listenProblem = checkListen(c.api.listen);
+  if (!listenProblem.empty()) api.fail("listen", listenProblem);
   if (c.api.tlsCert.empty() != c.api.tlsKey.empty())
     api.fail(c.api.tlsCert.empty() ? "tls_cert" : "tls_key",
              "tls_cert and tls_key must be set together");

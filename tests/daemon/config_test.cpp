@@ -119,7 +119,8 @@ TEST(Config, EveryKindOfErrorIsOneLineNamingTheKey) {
   EXPECT_EQ(errorOf("[api]\nlisten = \"localhost\"\n"),
             "armcapd.toml: [api] listen: expected \"ADDRESS:PORT\", got \"localhost\"");
   EXPECT_EQ(errorOf("[api]\nlisten = \"127.0.0.1:70000\"\n"),
-            "armcapd.toml: [api] listen: expected \"ADDRESS:PORT\", got \"127.0.0.1:70000\"");
+            "armcapd.toml: [api] listen: port \"70000\" is not a number in 0-65535 (0 picks a "
+            "free port)");
   EXPECT_EQ(errorOf("[api]\ntls_cert = \"/c.pem\"\n"),
             "armcapd.toml: [api] tls_key: tls_cert and tls_key must be set together");
   EXPECT_EQ(errorOf("[camera]\nbackend = \"replay\"\n"),
@@ -138,6 +139,67 @@ TEST(Config, EveryKindOfErrorIsOneLineNamingTheKey) {
             "got \"loud\"");
   // TOML syntax errors carry the line number.
   EXPECT_EQ(errorOf("[jobs]\nschedule = \n").rfind("armcapd.toml:2: ", 0), 0u);
+}
+
+// Caught in review: `listen = "not an address:8080"` passed --check-config and the daemon
+// then ran without its API. The address's form is checked at load; whether it binds or
+// resolves is the API's start.
+TEST(Config, ListenAddressFormIsCheckedAtLoad) {
+  auto listenError = [](const std::string& listen) {
+    return errorOf("[api]\nlisten = \"" + listen + "\"\n");
+  };
+  for (const char* good : {"127.0.0.1:8080", "0.0.0.0:0", "255.255.255.255:65535", "[::1]:8080",
+                           "[::]:0", "[fe80::1:2]:443", "localhost:8080", "box.local:80",
+                           "armcap-1.clinic.example.org:8443", "a:1"})
+    EXPECT_EQ(listenError(good), "") << good;
+  EXPECT_EQ(listenError("not an address:8080"),
+            "armcapd.toml: [api] listen: address \"not an address\" is not an IPv4 address, a "
+            "bracketed IPv6 address or a host name");
+  EXPECT_EQ(listenError("10.0.0.300:80"),
+            "armcapd.toml: [api] listen: address \"10.0.0.300\" is not an IPv4 address, a "
+            "bracketed IPv6 address or a host name");
+  EXPECT_EQ(listenError("::1:8080"),
+            "armcapd.toml: [api] listen: address \"::1\": an IPv6 address goes in brackets, as "
+            "in \"[::1]:8080\"");
+  EXPECT_EQ(listenError("[::g]:8080"),
+            "armcapd.toml: [api] listen: address \"[::g]\" is not a bracketed IPv6 address such "
+            "as \"[::1]\"");
+  EXPECT_EQ(listenError("[::1]"),
+            "armcapd.toml: [api] listen: expected \"ADDRESS:PORT\", got \"[::1]\"");
+  EXPECT_EQ(listenError(":8080"),
+            "armcapd.toml: [api] listen: expected \"ADDRESS:PORT\", got \":8080\"");
+  EXPECT_EQ(listenError("127.0.0.1:"),
+            "armcapd.toml: [api] listen: port \"\" is not a number in 0-65535 (0 picks a free "
+            "port)");
+  EXPECT_EQ(listenError("127.0.0.1:-1"),
+            "armcapd.toml: [api] listen: port \"-1\" is not a number in 0-65535 (0 picks a free "
+            "port)");
+  // Host-name syntax: labels of 1-63 letters, digits and hyphens, no hyphen at either end,
+  // the last label not all digits (a mistyped IPv4 address), 253 characters in all.
+  for (const char* bad :
+       {"-box:80", "box-:80", "a..b:80", "box.:80", "1.2.3:80", "box_1:80", "b\u00e9:80"})
+    EXPECT_NE(listenError(bad), "") << bad;
+  EXPECT_NE(listenError(std::string(64, 'a') + ":80"), "");
+  EXPECT_EQ(listenError(std::string(63, 'a') + ":80"), "");
+  std::string longName;
+  while (longName.size() < 250) longName += std::string(9, 'a') + ".";
+  longName += "abcd";  // 254 characters
+  EXPECT_NE(listenError(longName + ":80"), "");
+  EXPECT_EQ(listenError(longName.substr(1) + ":80"), "");  // 253
+}
+
+// Both TLS files or neither, at load; that they exist is the API's start (it retries), so a
+// certificate installed after the daemon is not a configuration error.
+TEST(Config, TlsFilesAreSetTogetherButNeedNotExistAtLoad) {
+  EXPECT_EQ(errorOf("[api]\ntls_key = \"/k.pem\"\n"),
+            "armcapd.toml: [api] tls_cert: tls_cert and tls_key must be set together");
+  const DaemonConfig c = parseConfig(
+      "[api]\ntls_cert = \"/nonexistent/c.pem\"\ntls_key = \"/nonexistent/k.pem\"\n"
+      "token_file = \"/nonexistent/folder/api.token\"\n",
+      "armcapd.toml");
+  EXPECT_EQ(c.api.tlsCert, "/nonexistent/c.pem");
+  EXPECT_EQ(c.api.tlsKey, "/nonexistent/k.pem");
+  EXPECT_EQ(c.api.tokenFile, "/nonexistent/folder/api.token");
 }
 
 TEST(Config, MissingFileIsAnError) {

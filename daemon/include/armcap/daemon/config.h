@@ -47,11 +47,17 @@ struct StorageConfig {
   int batchMaxSamples = 64;                  ///< ... or as soon as this many are queued
 };
 
-/// [api]: the REST API (built by a later issue; the keys are parsed and checked now).
+/// [api]: the REST API. Checked at load from the text alone: listen's form, and tls_cert and
+/// tls_key set together. Whether the address binds, a name resolves, and the TLS and token
+/// files can be read are conditions of the API's start (it retries), not config errors.
 struct ApiConfig {
-  std::string listen = "127.0.0.1:8080";  ///< "ADDRESS:PORT"; port 0 picks a free port
-  std::string tokenFile;                  ///< "" = STATE_DIR/api.token
-  std::string tlsCert;                    ///< both set: HTTPS
+  /// "ADDRESS:PORT", PORT 0-65535 (0 picks a free port). ADDRESS: an IPv4 literal
+  /// ("0.0.0.0" = every interface), a bracketed IPv6 literal ("[::1]", "[::]"), or a host
+  /// name of RFC 1123 syntax ("localhost", "box.local"; labels of letters, digits and
+  /// hyphens, the last not all digits), resolved when the API starts.
+  std::string listen = "127.0.0.1:8080";
+  std::string tokenFile;  ///< "" = STATE_DIR/api.token
+  std::string tlsCert;    ///< both set: HTTPS; both empty: HTTP
   std::string tlsKey;
 };
 
