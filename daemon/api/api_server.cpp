@@ -12,6 +12,7 @@
 
 #include <unistd.h>
 
+#include <cctype>
 #include <chrono>
 #include <condition_variable>
 #include <filesystem>
@@ -196,11 +197,18 @@ struct ApiServer::Impl {
       server->Delete(pattern, std::move(handler));
   }
 
+  // RFC 7235 2.1: credentials = auth-scheme 1*SP token68, the scheme name case-insensitive
+  // ("bearer x" and "BEARER  x" are "Bearer x"). Only the scheme is parsed leniently: the
+  // token itself is compared whole and in constant time.
   bool authorized(const httplib::Request& req) const {
     const std::string header = req.get_header_value("Authorization");
-    const std::string prefix = "Bearer ";
-    if (header.compare(0, prefix.size(), prefix) != 0) return false;
-    return constantTimeEquals(header.substr(prefix.size()), token);
+    const std::string scheme = "bearer";
+    if (header.size() <= scheme.size() || header[scheme.size()] != ' ') return false;
+    for (size_t i = 0; i < scheme.size(); ++i)
+      if (std::tolower(static_cast<unsigned char>(header[i])) != scheme[i]) return false;
+    const size_t tokenStart = header.find_first_not_of(' ', scheme.size());
+    if (tokenStart == std::string::npos) return false;
+    return constantTimeEquals(header.substr(tokenStart), token);
   }
 
   static bool isPublic(const std::string& path) {

@@ -13,6 +13,7 @@
 #include <filesystem>
 #include <fstream>
 #include <thread>
+#include <vector>
 
 using namespace armcap::daemon;
 namespace fs = std::filesystem;
@@ -131,6 +132,30 @@ TEST_F(ApiServerFake, StopEndsAWaitingRequestAt503) {
   EXPECT_LT(std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(), 5.0);
   EXPECT_EQ(status, 503);
   EXPECT_NE(body.find("stopping"), std::string::npos) << body;
+}
+
+// RFC 7235: the scheme name is case-insensitive and followed by one or more spaces; the
+// review found "bearer TOKEN" (as some clients send it) refused with 401. (Whitespace in
+// front of the value is not part of it, RFC 7230 3.2: httplib drops it, rightly.)
+TEST_F(ApiServerFake, BearerSchemeIsCaseInsensitiveAndTheTokenExact) {
+  ApiServer server(settings_, backend_);
+  server.start();
+  httplib::Client cli("127.0.0.1", server.port());
+  const std::string& token = settings_.token;
+  auto statusWith = [&](const std::string& authorization) {
+    const auto res = cli.Get("/api/v1/status", {{"Authorization", authorization}});
+    return res ? res->status : -1;
+  };
+  for (const std::string& accepted :
+       std::vector<std::string>{"Bearer " + token, "bearer " + token, "BEARER " + token,
+                                "bEaReR " + token, "Bearer  " + token, "bearer    " + token})
+    EXPECT_EQ(statusWith(accepted), 200) << accepted;
+  for (const std::string& refused : std::vector<std::string>{
+           "Bearer" + token, "Bearer", "Bearer ", "bearer   ", "Bearer\t" + token,
+           "Bearerx " + token, "Bear " + token, "Basic " + token, "Bearer " + token + "x",
+           "Bearer " + token.substr(1), "Bearer " + token + " " + token, "beärer " + token, token})
+    EXPECT_EQ(statusWith(refused), 401) << refused;
+  EXPECT_EQ(cli.Get("/api/v1/status")->status, 401);  // no header at all
 }
 
 TEST_F(ApiServerFake, BadListenAndTlsSettingsAreOneLineErrors) {
