@@ -8,13 +8,13 @@
 #
 # BUILD_DIR (default: build) chooses the build folder; ARMCAP_JOBS the parallel jobs.
 # Test mode after the main suite, each in its own folder beside BUILD_DIR:
-#   BUILD_DIR-asan   ASan+UBSan, ctest -L "unit|golden" less test_process_pipeline
-#                    (tests/sanitize.sh asan)
+#   BUILD_DIR-asan   ASan+UBSan build of everything the tests run, the whole CTest suite
+#                    again (tests/sanitize.sh asan)
 #   BUILD_DIR-tsan   TSan build of every threaded test executable       (tests/sanitize.sh tsan)
 #   BUILD_DIR-fuzz-clang   libFuzzer targets, ARMCAP_FUZZ_SECONDS (40) each (tests/fuzz/run_fuzzers.sh)
-# ARMCAP_CI_SANITIZERS=0 skips all three. ARMCAP_SANITIZE_LABELS widens the ASan run
-# ("unit|golden|system" or "" for all: a build of the whole tree, too long for CI's budget
-# on 2 cores, see README "Testing"); ARMCAP_FUZZ_SECONDS shortens the fuzzers.
+# ARMCAP_CI_SANITIZERS=0 skips all three. ARMCAP_SANITIZE_LABELS narrows the ASan run (a
+# ctest label regex, e.g. "unit|golden": only what those tests need is built);
+# ARMCAP_FUZZ_SECONDS shortens the fuzzers.
 set -euo pipefail
 
 mode=${1:-}
@@ -60,12 +60,9 @@ case "$mode" in
   test)
     ctest --test-dir "$build" --output-on-failure -j "$jobs"
     if [ "${ARMCAP_CI_SANITIZERS:-1}" != 0 ]; then
-      # ASan+UBSan on the unit and golden labels by default, less test_process_pipeline:
-      # it and the system tests run the armcap CLI and armcapd, whose instrumented build
-      # (json/httplib-heavy files, ~200 s each here) alone exceeds CI's budget on 2 cores.
-      ARMCAP_SANITIZE_LABELS=${ARMCAP_SANITIZE_LABELS-unit|golden} \
-        ARMCAP_SANITIZE_SKIP=${ARMCAP_SANITIZE_SKIP-test_process_pipeline} \
-        ARMCAP_ASAN_BUILD_DIR=$build-asan ARMCAP_JOBS=$jobs "$top/tests/sanitize.sh" asan
+      # ASan+UBSan on every label: the system tests run the instrumented armcap and
+      # armcapd (and their children) too. Cold on 2 cores: ~12 min to build, ~8 min to run.
+      ARMCAP_ASAN_BUILD_DIR=$build-asan ARMCAP_JOBS=$jobs "$top/tests/sanitize.sh" asan
       ARMCAP_TSAN_BUILD_DIR=$build-tsan ARMCAP_JOBS=$jobs "$top/tests/sanitize.sh" tsan
       ARMCAP_FUZZ_BUILD_DIR=$build-fuzz-clang ARMCAP_JOBS=$jobs "$top/tests/fuzz/run_fuzzers.sh"
     fi

@@ -7,7 +7,9 @@
 #                            threads of its own (list below), each run whole
 #
 # ARMCAP_ASAN_BUILD_DIR / ARMCAP_TSAN_BUILD_DIR   build folders (default build-asan, build-tsan)
-# ARMCAP_SANITIZE_LABELS   ctest label regex for asan (default "unit|golden|system"; "" = all)
+# ARMCAP_SANITIZE_LABELS   ctest label regex for asan (default every label,
+#                          "unit|golden|system|hardware"; "" = all tests and a build of
+#                          the whole tree, benchmarks included)
 # ARMCAP_SANITIZE_EXCLUDE  ctest -E regex of tests asan leaves out (default: none)
 # ARMCAP_SANITIZE_SKIP     test executables asan does not build (space-separated); their
 #                          tests, never built, carry no label and so do not run
@@ -98,12 +100,12 @@ fi
 case "$mode" in
   asan)
     build=${ARMCAP_ASAN_BUILD_DIR:-$top/build-asan}
-    labels=${ARMCAP_SANITIZE_LABELS-unit|golden|system}
+    labels=${ARMCAP_SANITIZE_LABELS-unit|golden|system|hardware}
     exclude=${ARMCAP_SANITIZE_EXCLUDE-}
     cmake -S "$top" -B "$build" -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo -DARMCAP_SANITIZE=ON \
       -DCMAKE_CXX_FLAGS_RELWITHDEBINFO="$flags"
-    # Only what the chosen labels run: the unit tests alone skip the armcap CLI and armcapd,
-    # whose json/httplib-heavy files cost the most to instrument.
+    # Only what the chosen labels run (not the benchmarks): "unit" alone skips the armcap
+    # CLI and armcapd, whose json/httplib-heavy files cost the most to instrument.
     targets=()
     if [ -n "$labels" ]; then
       skip=" ${ARMCAP_SANITIZE_SKIP:-} "
