@@ -34,7 +34,10 @@ inline constexpr int64_t kReserveBytes = 1 << 20;
 /// [jobs] of the configuration as the job runner's settings.
 JobRunnerSettings jobSettingsFrom(const DaemonConfig& c);
 /// The pipeline's sections of the same file ([pipeline], [subject], [markers], ...), read by
-/// the loader `armcap process --config` uses, so both programs agree on every key.
+/// the loader `armcap process --config` uses, so both programs agree on every key. With
+/// loadConfig, the only check start-up makes on the file: run() and `armcapd --check-config`
+/// both call it, so that a file --check-config calls valid is one the daemon starts with.
+/// Throws ProcessError, one line naming file, line and key.
 ProcessSettings pipelineSettingsFrom(const std::string& configPath, const DaemonConfig& c);
 
 /// Threads: every member function runs on the event loop's thread; `pipeline` is shared

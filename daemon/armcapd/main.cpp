@@ -6,6 +6,8 @@
 #include <armcap/daemon/storage.h>
 #include <armcap/daemon/version.h>
 
+#include "appliance_impl.h"
+
 #include <CLI/CLI.hpp>
 
 #include <cmath>
@@ -109,6 +111,7 @@ int main(int argc, char** argv) {
   try {
     if (!checkPath.empty()) {
       const DaemonConfig config = loadConfig(checkPath);
+      pipelineSettingsFrom(checkPath, config);  // [markers], [tracker], [depth]: as start-up
       std::printf("# %s: valid; effective settings:\n%s", checkPath.c_str(),
                   formatConfig(config).c_str());
       return 0;

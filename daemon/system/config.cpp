@@ -210,7 +210,8 @@ void readConfig(const toml::table& root, const std::string& file, DaemonConfig& 
   static const std::set<std::string> kTables = {"camera",  "gpio",    "storage",  "api", "jobs",
                                                 "session", "subject", "pipeline", "log"};
   // The marker pipeline's own tables: their keys are checked by loadProcessConfig
-  // (process_pipeline.h), which armcapd runs on the same file.
+  // (process_pipeline.h), which armcapd's start-up and --check-config run on the same file
+  // (pipelineSettingsFrom); this small library does not link the pipeline's.
   static const std::set<std::string> kPipelineTables = {"markers", "tracker", "depth"};
   for (const auto& [key, node] : root) {
     const std::string k(key.str());
@@ -228,7 +229,7 @@ void readConfig(const toml::table& root, const std::string& file, DaemonConfig& 
   camera.boolean("loop", c.camera.loop);
   camera.integer("seed", c.camera.seed, 0, 1LL << 62);
   camera.string("side", c.camera.side, {"right", "left"});
-  camera.integer("subject", c.camera.subject, 0, 1000000);
+  camera.integer("subject", c.camera.subject, 1, 1000000);  // as armcap simulate
   camera.string("control", c.camera.control);
   camera.number("reconnect_interval_s", c.camera.reconnectInterval_s, 0.1, 3600);
   camera.number("stall_timeout_s", c.camera.stallTimeout_s, 0.2, 600);

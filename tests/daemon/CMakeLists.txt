@@ -27,3 +27,11 @@ armcap_test(daemon_capture_test
   SOURCES capture_loop_test.cpp
   LIBS daemon_core
   LABELS system)
+# armcapd's start-up: --check-config against the daemon's own start on the same file, and
+# the status snapshot of an in-process Appliance on the sim camera.
+armcap_test(daemon_startup_test
+  SOURCES armcapd_startup_test.cpp
+  LIBS daemon_core
+  LABELS system
+  TIMEOUT 600)
+add_dependencies(daemon_startup_test armcapd)

@@ -127,6 +127,9 @@ TEST(Config, EveryKindOfErrorIsOneLineNamingTheKey) {
             "armcapd.toml: [camera] path: backend \"replay\" needs path = \"DIR\" (a recording)");
   EXPECT_EQ(errorOf("[gpio]\nbackend = \"sim\"\n"),
             "armcapd.toml: [gpio] control: backend \"sim\" needs control = \"PATH\" (a FIFO)");
+  // subject 0 passed the check and start-up then failed to build the sim camera's scene.
+  EXPECT_EQ(errorOf("[camera]\nsubject = 0\n"),
+            "armcapd.toml: [camera] subject: expected a value in [1, 1e+06], got 0");
   EXPECT_EQ(errorOf("[storage]\nbatch_interval_s = 2\n"),
             "armcapd.toml: [storage] batch_interval_s: expected a value in [0.01, 1], got 2");
   EXPECT_EQ(errorOf("[subject]\nside = \"both\"\n"),

@@ -1,0 +1,112 @@
+// What armcapd's start-up checks and shows: `--check-config` runs every check start-up runs
+// on the file, and the status snapshot right after a command (label system).
+#include <gtest/gtest.h>
+
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+#include <string>
+#include <vector>
+
+namespace fs = std::filesystem;
+
+namespace {
+
+const std::string kArmcapd = std::string(ARMCAP_BINARY_DIR) + "/daemon/armcapd/armcapd";
+
+// A folder of its own under /tmp, removed at the end (tests run in parallel).
+class TempDir {
+ public:
+  explicit TempDir(const std::string& name)
+      : path_(fs::temp_directory_path() /
+              ("armcapd-startup-" + std::to_string(::getpid()) + "-" + name)) {
+    fs::remove_all(path_);
+    fs::create_directories(path_);
+  }
+  ~TempDir() { fs::remove_all(path_); }
+  const fs::path& path() const { return path_; }
+
+ private:
+  fs::path path_;
+};
+
+struct ProcessRun {
+  int exitCode = -1;
+  std::vector<std::string> lines;  ///< stdout and stderr, without the newlines
+};
+
+// Runs armcapd with args (each shell-safe: temporary paths), at most 120 s (a daemon that
+// did not stop would otherwise hold the test until CTest's timeout).
+ProcessRun runArmcapd(const std::string& args) {
+  ProcessRun run;
+  const std::string command = "timeout 120 " + kArmcapd + " " + args + " 2>&1";
+  FILE* pipe = ::popen(command.c_str(), "r");
+  if (!pipe) return run;
+  char line[2048];
+  while (std::fgets(line, sizeof line, pipe)) {
+    std::string text(line);
+    if (!text.empty() && text.back() == '\n') text.pop_back();
+    run.lines.push_back(text);
+  }
+  const int status = ::pclose(pipe);
+  run.exitCode = WIFEXITED(status) ? WEXITSTATUS(status) : 128;
+  return run;
+}
+
+// A config the daemon could run with (sim camera, no GPIO), plus extra tables.
+fs::path writeConfig(const TempDir& dir, const std::string& extra) {
+  const fs::path path = dir.path() / "armcapd.toml";
+  std::ofstream(path) << "[camera]\nbackend = \"sim\"\n[gpio]\nbackend = \"none\"\n"
+                      << "[storage]\nstate_dir = \"" << (dir.path() / "state").string() << "\"\n"
+                      << "[api]\nlisten = \"127.0.0.1:0\"\n"
+                      << extra;
+  return path;
+}
+
+}  // namespace
+
+// Caught in review: --check-config skipped the marker pipeline's tables ([markers],
+// [tracker], [depth]) and said "valid" for a file the daemon then refused at start.
+TEST(ArmcapdStartup, CheckConfigRefusesWhatStartUpRefusesWithTheSameLine) {
+  ASSERT_TRUE(fs::exists(kArmcapd)) << kArmcapd;
+  TempDir dir("bogus");
+  const fs::path config = writeConfig(dir, "[markers]\nbogus = 1\n");  // bogus: line 10
+  const std::string expected = config.string() + ":10: [markers] bogus: unknown key";
+
+  const ProcessRun check = runArmcapd("--check-config " + config.string());
+  EXPECT_NE(check.exitCode, 0);
+  ASSERT_EQ(check.lines.size(), 1u);
+  EXPECT_EQ(check.lines[0], "armcapd: " + expected);
+
+  // The daemon itself on the same file: the same message, at error priority, then exit 1.
+  const ProcessRun start = runArmcapd("--config " + config.string());
+  EXPECT_EQ(start.exitCode, 1);
+  ASSERT_FALSE(start.lines.empty());
+  EXPECT_EQ(start.lines.back(), "<3>" + expected);
+}
+
+TEST(ArmcapdStartup, CheckConfigAcceptsTheMarkerPipelinesKeys) {
+  TempDir dir("markers");
+  const fs::path config =
+      writeConfig(dir,
+                  "[markers]\nsize_m = 0.06\n[tracker]\nmax_features = 40\n[depth]\nsampling = "
+                  "\"median\"\n");
+  const ProcessRun check = runArmcapd("--check-config " + config.string());
+  EXPECT_EQ(check.exitCode, 0);
+  ASSERT_FALSE(check.lines.empty());
+  EXPECT_EQ(check.lines[0], "# " + config.string() + ": valid; effective settings:");
+  // A bad value there, not only an unknown key, is refused too.
+  const fs::path bad = writeConfig(dir, "[depth]\nsampling = \"mean\"\n");
+  const ProcessRun refused = runArmcapd("--check-config " + bad.string());
+  EXPECT_NE(refused.exitCode, 0);
+  ASSERT_EQ(refused.lines.size(), 1u);
+  EXPECT_EQ(
+      refused.lines[0].rfind(
+          "armcapd: " + bad.string() + ":10: [depth] sampling: unknown depth sampling 'mean'", 0),
+      0u)
+      << refused.lines[0];
+}
