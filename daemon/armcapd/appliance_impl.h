@@ -109,7 +109,8 @@ struct Appliance::Impl {
   void watchWriter();
 
   // appliance_status.cpp
-  void renderLeds();
+  void renderLeds();          // button presses, then drawLeds() (the LED timer, the GPIO fd)
+  hal::LedLevels drawLeds();  // the LEDs for ledMode now, set on the GPIO; returns them
   void feedWatchdog();
   void refreshStatus();
   void becomeReady();

@@ -35,11 +35,22 @@ void Appliance::Impl::renderLeds() {
     for (const std::string& line : events.ignored)
       logWarning("gpio: ignored input \"%s\"", line.c_str());
   }
+  drawLeds();
+}
+
+hal::LedLevels Appliance::Impl::drawLeds() {
   hal::ApplianceState state;
   state.mode = ledMode;
   state.since_s = modeSince_s;
-  const hal::LedFrame frame = hal::renderLeds(state, monotonicSeconds());
-  if (frame.levels != gpio->leds()) gpio->setLeds(frame.levels);
+  const hal::LedLevels levels = hal::renderLeds(state, monotonicSeconds()).levels;
+  if (!gpio) return levels;
+  if (levels != gpio->leds()) {
+    gpio->setLeds(levels);
+    // A blink changes the LEDs between snapshots: the status follows them.
+    std::lock_guard<std::mutex> lock(statusMutex);
+    for (int i = 0; i < 4; ++i) snapshot.leds[i] = levels[i];
+  }
+  return levels;
 }
 
 void Appliance::Impl::feedWatchdog() {
@@ -65,10 +76,12 @@ void Appliance::Impl::refreshStatus() {
   }
   s.state = boxStateName(machine.state());
   s.fault = machine.faultReason();
-  if (gpio) {
-    const hal::LedLevels levels = gpio->leds();
+  // The LEDs are drawn now, from the state just taken. The snapshot copied the LEDs last
+  // drawn, which the LED timer redraws only after the command, and kept them until the
+  // next 0.5 s tick: "recording" with the ready LED lit.
+  const hal::LedLevels levels = drawLeds();
+  if (gpio)
     for (int i = 0; i < 4; ++i) s.leds[i] = levels[i];
-  }
   try {
     if (storage) s.queue = storage->queueLength();
   } catch (const StorageError& e) {
@@ -114,6 +127,7 @@ void Appliance::Impl::becomeReady() {
   ready = true;
   ledMode = modeFor(machine.state());
   modeSince_s = monotonicSeconds();
+  drawLeds();  // the lamp test ends now, on the LEDs and in the status alike
   notifier.ready(lastStatusLine);
   logInfo("ready: %s", lastStatusLine.c_str());
 }

@@ -1,18 +1,27 @@
 // What armcapd's start-up checks and shows: `--check-config` runs every check start-up runs
 // on the file, and the status snapshot right after a command (label system).
+#include <armcap/daemon/appliance.h>
+#include <armcap/daemon/config.h>
+
 #include <gtest/gtest.h>
 
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <array>
+#include <chrono>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <future>
 #include <sstream>
 #include <string>
+#include <thread>
+#include <utility>
 #include <vector>
 
 namespace fs = std::filesystem;
+using namespace armcap::daemon;
 
 namespace {
 
@@ -109,4 +118,73 @@ TEST(ArmcapdStartup, CheckConfigAcceptsTheMarkerPipelinesKeys) {
           "armcapd: " + bad.string() + ":10: [depth] sampling: unknown depth sampling 'mean'", 0),
       0u)
       << refused.lines[0];
+}
+
+namespace {
+
+// What a command's reply saw: the reply, and the status at that instant of the loop (the
+// REST handler answers from the reply, and the client's next GET reads that snapshot).
+using Seen = std::pair<SessionReply, StatusSnapshot>;
+
+Seen command(Appliance& appliance, bool start) {
+  auto seen = std::make_shared<std::promise<Seen>>();
+  auto future = seen->get_future();
+  auto reply = [&appliance, seen](const SessionReply& r) {
+    seen->set_value({r, appliance.status()});
+  };
+  if (start)
+    appliance.requestStart(reply);
+  else
+    appliance.requestStop(reply);
+  // Generous: a loaded 2-core machine; the loop answers in milliseconds.
+  if (future.wait_for(std::chrono::seconds(60)) != std::future_status::ready) return {};
+  return future.get();
+}
+
+// ready, recording, processing, fault (hal::Led order).
+std::array<bool, 4> leds(bool ready, bool recording) { return {ready, recording, false, false}; }
+
+}  // namespace
+
+// Caught in review: right after a start, GET /api/v1/status said state "recording" with
+// the LEDs still ready=true recording=false: the snapshot copied the LEDs last drawn, which
+// the 62.5 ms LED timer redraws later.
+TEST(ArmcapdStartup, StatusLedsFollowTheStateAtTheSameInstant) {
+  TempDir dir("leds");
+  // Jobs wait for a window 12 h away: after the stop the box is idle, not processing.
+  const time_t now = time(nullptr);
+  tm parts{};
+  localtime_r(&now, &parts);
+  char window[16];
+  std::snprintf(window, sizeof window, "%02d:00-%02d:30", (parts.tm_hour + 12) % 24,
+                (parts.tm_hour + 12) % 24);
+  const DaemonConfig config = parseConfig(
+      "[camera]\nbackend = \"sim\"\nseed = 3\n[gpio]\nbackend = \"sim\"\ncontrol = \"" +
+          (dir.path() / "button.fifo").string() + "\"\n[storage]\nstate_dir = \"" +
+          (dir.path() / "state").string() + "\"\n[jobs]\nschedule = \"" + window + "\"\n",
+      "leds.toml");
+  Appliance appliance(config, "");
+  int rc = -1;
+  std::thread loop([&] { rc = appliance.run(); });
+
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(60);
+  while (!appliance.status().cameraOk && std::chrono::steady_clock::now() < deadline)
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  StatusSnapshot idle = appliance.status();
+  EXPECT_TRUE(idle.cameraOk) << "the sim camera did not come up in 60 s";
+
+  if (idle.cameraOk) {
+    const Seen started = command(appliance, true);
+    EXPECT_TRUE(started.first.accepted) << started.first.reason;
+    EXPECT_EQ(started.second.state, "recording");
+    EXPECT_EQ(started.second.leds, leds(false, true));
+
+    const Seen stopped = command(appliance, false);
+    EXPECT_TRUE(stopped.first.accepted) << stopped.first.reason;
+    EXPECT_EQ(stopped.second.state, "idle");
+    EXPECT_EQ(stopped.second.leds, leds(true, false));
+  }
+  appliance.requestShutdown();
+  loop.join();
+  EXPECT_EQ(rc, 0);
 }
