@@ -105,6 +105,8 @@ Status CameraReplay::start() {
   next_ = 0;
   paceOrigin_ = 0;
   delivered_ = 0;
+  passes_ = 0;
+  passOffset_s_ = 0;
   error_ = Status::ok();
   hostStart_s_ = monotonicNow_s();
   state_ = State::Streaming;
@@ -131,7 +133,10 @@ ReadStatus CameraReplay::read(Frame& frame, int timeout_ms) {
     return ReadStatus::Error;
   }
   if (!error_.isOk()) return ReadStatus::Error;
-  if (next_ >= pairs_.size()) return ReadStatus::EndOfStream;
+  if (next_ >= pairs_.size()) {
+    if (!options_.loop || pairs_.empty()) return ReadStatus::EndOfStream;
+    wrap();
+  }
 
   const FramePair& pair = pairs_[next_];
   const IndexEntry& colorEntry = contents_.color[pair.color];
@@ -164,7 +169,7 @@ ReadStatus CameraReplay::read(Frame& frame, int timeout_ms) {
   }
 
   frame.number = delivered_++;
-  frame.deviceTime_s = colorEntry.timestamp_s;
+  frame.deviceTime_s = colorEntry.timestamp_s + passOffset_s_;
   frame.width = color.cols;
   frame.height = color.rows;
   frame.depthFactor = contents_.camera.depthFactor;
@@ -176,6 +181,21 @@ ReadStatus CameraReplay::read(Frame& frame, int timeout_ms) {
   frame.hostMonotonic_s = monotonicNow_s();
   ++next_;
   return ReadStatus::Frame;
+}
+
+// Loop: the next pass starts one mean frame interval after this one's last frame, in the
+// timestamps and, in real time, on the host clock (pacing restarts from frame 0).
+void CameraReplay::wrap() {
+  const double first_s = contents_.color[pairs_.front().color].timestamp_s;
+  const double last_s = contents_.color[pairs_.back().color].timestamp_s;
+  double interval_s = (last_s - first_s) / static_cast<double>(pairs_.size() - 1);
+  if (!(interval_s > 0)) interval_s = 1 / 30.0;  // one frame (0 / 0), or equal timestamps
+  const double originToLast_s = last_s - contents_.color[pairs_[paceOrigin_].color].timestamp_s;
+  hostStart_s_ += originToLast_s + interval_s;
+  passOffset_s_ += last_s - first_s + interval_s;
+  paceOrigin_ = 0;
+  next_ = 0;
+  ++passes_;
 }
 
 void CameraReplay::stop() {

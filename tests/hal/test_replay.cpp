@@ -316,7 +316,7 @@ TEST(ReplayLifecycle, WrongStateCallsFailCleanlyAndStartRewinds) {
   EXPECT_EQ(replay.frameCount(), 0u);
 }
 
-TEST(ReplayPairing, JitteredTimestampsPairLikeAssociatePy) {
+TEST(ReplayPairing, JitteredTimestampsPairWithTheNearestDepthFrame) {
   // A Kinect's streams: ~30 Hz with 5 ms jitter, dropped frames, depth offset by 8 ms.
   std::mt19937 rng(11);
   std::normal_distribution<double> jitter(0, 0.005);
@@ -354,7 +354,29 @@ TEST(ReplayPairing, JitteredTimestampsPairLikeAssociatePy) {
   EXPECT_EQ(i, s.color_s.size());
   EXPECT_EQ(paired, replay.pairedFrameCount());
   EXPECT_GT(paired, i / 2);
-  EXPECT_LT(paired, i);  // some colour frames lost their depth partner: kept without depth
+  EXPECT_LT(paired, i);  // some colour frames have no depth within 20 ms: kept without depth
+}
+
+TEST(ReplayPairing, OneDepthFrameServesBothNeighboursOfADroppedOne) {
+  // recording.md: each colour frame gets its nearest depth frame within the gap, so after a
+  // dropped depth frame the one left between two colour frames serves both (associate.py's
+  // one-to-one matching delivered the first colour frame without depth).
+  Synthetic s;
+  s.color_s = {1.0, 1.0333, 1.0667};
+  s.depth_s = {1.0167, 1.0700};
+  TempDir dir;
+  s.write(dir);
+  CameraReplay replay({dir.str()});
+  ASSERT_TRUE(replay.open()) << replay.lastError().message();
+  EXPECT_EQ(replay.pairedFrameCount(), 3u);
+  ASSERT_TRUE(replay.start());
+  const unsigned expectedDepth[3] = {1000, 1000, 1001};  // depth j holds 1000 + j
+  Frame frame;
+  for (int i = 0; i < 3; ++i) {
+    ASSERT_EQ(replay.read(frame, 0), ReadStatus::Frame);
+    ASSERT_TRUE(frame.hasDepth()) << "colour " << i;
+    EXPECT_EQ(frame.depth[0], expectedDepth[i]) << "colour " << i;
+  }
 }
 
 TEST(ReplayPairing, WiderGapPairsMore) {
@@ -667,6 +689,98 @@ TEST(RecorderGolden, RealKinectFramesSurviveReplayRecordReplay) {
     EXPECT_NEAR(static_cast<double>(valid) / frame.depth.size(), 0.88, 0.02);
   }
   EXPECT_EQ(copy.read(frame, 0), ReadStatus::EndOfStream);
+}
+
+}  // namespace
+}  // namespace armcap::hal
+
+namespace armcap::hal {
+namespace {
+
+// [camera] loop = true did nothing (review): a looping replay starts again at the end, and
+// the capture downstream sees one stream whose timestamps and frame numbers keep rising.
+TEST(ReplayLoop, WrapsWithIncreasingTimestampsAndFrameNumbers) {
+  TempDir dir;
+  regular(4, 0.1).write(dir);  // colour at 10.0 .. 10.3 s: a pass is 0.3 s + one 0.1 s interval
+  CameraReplay replay({dir.str(), false, 0.02, true});
+  ASSERT_TRUE(replay.open());
+  ASSERT_TRUE(replay.start());
+  Frame frame;
+  for (int k = 0; k < 10; ++k) {
+    ASSERT_EQ(replay.read(frame, 0), ReadStatus::Frame) << "frame " << k;
+    EXPECT_NEAR(frame.deviceTime_s, 10.0 + 0.1 * k, 1e-9) << "frame " << k;
+    EXPECT_EQ(frame.number, static_cast<uint64_t>(k));
+    EXPECT_EQ(frame.colorBgr[0], k % 4);      // the recording's own images, pass after pass
+    EXPECT_EQ(frame.depth[0], 1000 + k % 4);  // with their own depth partners
+  }
+  EXPECT_EQ(replay.passesCompleted(), 2u);
+  EXPECT_EQ(replay.position(), 2u);
+  // start() rewinds to the recording's own time base.
+  replay.stop();
+  ASSERT_TRUE(replay.start());
+  ASSERT_EQ(replay.read(frame, 0), ReadStatus::Frame);
+  EXPECT_DOUBLE_EQ(frame.deviceTime_s, 10.0);
+  EXPECT_EQ(frame.number, 0u);
+  EXPECT_EQ(replay.passesCompleted(), 0u);
+}
+
+TEST(ReplayLoop, PassLengthUsesTheMeanIntervalAndOneFrameLoopsAt30Hz) {
+  Synthetic jittered;
+  jittered.color_s = {2.0, 2.1, 2.3};  // mean interval 0.15 s: a pass is 0.45 s
+  TempDir dir;
+  jittered.write(dir);
+  CameraReplay replay({dir.str(), false, 0.02, true});
+  ASSERT_TRUE(replay.open());
+  ASSERT_TRUE(replay.start());
+  Frame frame;
+  std::vector<double> times_s;
+  for (int k = 0; k < 7; ++k) {
+    ASSERT_EQ(replay.read(frame, 0), ReadStatus::Frame);
+    times_s.push_back(frame.deviceTime_s);
+  }
+  const std::vector<double> expected = {2.0, 2.1, 2.3, 2.45, 2.55, 2.75, 2.9};
+  for (std::size_t i = 0; i < expected.size(); ++i)
+    EXPECT_NEAR(times_s[i], expected[i], 1e-9) << "frame " << i;
+
+  TempDir single;
+  regular(1, 0.1).write(single);
+  CameraReplay once({single.str(), false, 0.02, true});
+  ASSERT_TRUE(once.open());
+  ASSERT_TRUE(once.start());
+  for (int k = 0; k < 3; ++k) {
+    ASSERT_EQ(once.read(frame, 0), ReadStatus::Frame);
+    EXPECT_NEAR(frame.deviceTime_s, 10.0 + k / 30.0, 1e-9);
+  }
+  // Without loop the same recording ends.
+  CameraReplay plain({single.str()});
+  ASSERT_TRUE(plain.open());
+  ASSERT_TRUE(plain.start());
+  ASSERT_EQ(plain.read(frame, 0), ReadStatus::Frame);
+  EXPECT_EQ(plain.read(frame, 0), ReadStatus::EndOfStream);
+}
+
+TEST(ReplayLoop, RealTimePaceRunsOnAcrossTheWrap) {
+  TempDir dir;
+  regular(3, 0.05).write(dir);  // a pass is 0.15 s: frame k is due at k * 0.05 s
+  CameraReplay replay({dir.str(), true, 0.02, true});
+  ASSERT_TRUE(replay.open());
+  const double start_s = monotonicNow_s();
+  ASSERT_TRUE(replay.start());
+  Frame frame;
+  std::vector<double> host_s;
+  while (host_s.size() < 8) {
+    const ReadStatus status = replay.read(frame, 2000);
+    ASSERT_NE(status, ReadStatus::EndOfStream);
+    if (status == ReadStatus::Timeout) continue;
+    ASSERT_EQ(status, ReadStatus::Frame);
+    EXPECT_NEAR(frame.deviceTime_s, 10.0 + 0.05 * static_cast<double>(host_s.size()), 1e-9);
+    host_s.push_back(frame.hostMonotonic_s);
+  }
+  // No frame early (the wrap neither restarts the clock nor bunches a pass); the last not
+  // absurdly late (shared 2-core machine: late frames are not checked tightly).
+  for (std::size_t k = 0; k < host_s.size(); ++k)
+    EXPECT_GE(host_s[k] - start_s, 0.05 * static_cast<double>(k) - 0.005) << "frame " << k;
+  EXPECT_LT(host_s.back() - start_s, 0.35 + 2.0);
 }
 
 }  // namespace

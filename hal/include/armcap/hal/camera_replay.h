@@ -5,6 +5,7 @@
 #include <armcap/hal/recording.h>
 
 #include <cstddef>
+#include <cstdint>
 #include <string>
 #include <vector>
 
@@ -16,6 +17,12 @@ struct ReplayOptions {
   bool realTime = false;       ///< true: read() waits so frames arrive at the pace of their
                                ///< timestamps (demos, the daemon); false: as fast as possible
   double maxPairGap_s = 0.02;  ///< colour/depth pairing window (associate.py default), seconds
+  /// true: after the last frame, start again at the first instead of EndOfStream. Time goes
+  /// on across the wrap: each pass's deviceTime_s is the recording's plus the passes before
+  /// it, a pass lasting last - first colour timestamp plus one mean frame interval (1/30 s
+  /// when that is not positive: one frame), so timestamps and Frame::number keep increasing (and in
+  /// real time the first frame of a pass is due that one interval after the last).
+  bool loop = false;
 };
 
 /// Plays a recording back through the Camera interface (house style: replay is just
@@ -55,10 +62,13 @@ class CameraReplay : public Camera {
   std::size_t frameCount() const { return pairs_.size(); }
   /// How many colour frames have a depth partner within maxPairGap_s.
   std::size_t pairedFrameCount() const;
-  /// Index of the next frame read() delivers (0 after start()).
+  /// Index of the next frame read() delivers (0 after start(), and after a loop's wrap).
   std::size_t position() const { return next_; }
+  /// How many times a looping replay wrapped since start() (0 without loop).
+  uint64_t passesCompleted() const { return passes_; }
   /// While Streaming: the next read() delivers the first colour frame at or after time_s
-  /// (the recording's time base; past the end: EndOfStream). In real time the pace
+  /// (the recording's time base, the current pass's offset kept when looping; past the
+  /// end: EndOfStream, or the next pass when looping). In real time the pace
   /// restarts from that frame, due at once. Clears a read() Error.
   Status seek(double time_s);
 
@@ -73,7 +83,11 @@ class CameraReplay : public Camera {
   uint64_t delivered_ = 0;
   double hostStart_s_ = 0;      // host time at which frame paceOrigin_ is due (real time)
   std::size_t paceOrigin_ = 0;  // the frame real-time pacing counts from (0, or a seek)
+  uint64_t passes_ = 0;         // loop: wraps since start()
+  double passOffset_s_ = 0;     // loop: added to the recording's timestamps in this pass
   Status error_;
+
+  void wrap();
 };
 
 }  // namespace armcap::hal
