@@ -9,6 +9,7 @@
 
 #include "disk_reserve.h"
 
+#include <armcap/daemon/camera_factory.h>
 #include <armcap/daemon/capture_loop.h>
 #include <armcap/daemon/job_runner.h>
 #include <armcap/daemon/notify.h>
@@ -31,6 +32,8 @@ namespace armcap::daemon {
 // pages; a MiB leaves ample margin for WAL frames and the job row (disk_reserve.h).
 inline constexpr int64_t kReserveBytes = 1 << 20;
 
+/// [camera] of the configuration as makeCamera()'s settings (freenect: device as its index).
+CameraSettings cameraSettingsFrom(const CameraConfig& c);
 /// [jobs] of the configuration as the job runner's settings.
 JobRunnerSettings jobSettingsFrom(const DaemonConfig& c);
 /// The pipeline's sections of the same file ([pipeline], [subject], [markers], ...), read by

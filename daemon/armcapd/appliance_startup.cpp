@@ -10,10 +10,9 @@
 #include <signal.h>
 
 #include <filesystem>
+#include <string>
 
 namespace armcap::daemon {
-
-namespace {
 
 CameraSettings cameraSettingsFrom(const CameraConfig& c) {
   CameraSettings s;
@@ -26,8 +25,12 @@ CameraSettings cameraSettingsFrom(const CameraConfig& c) {
   s.sim.controlFifo = c.control;
   s.replay.path = c.path;
   s.openni2.uri = c.device;
+  if (c.backend == "freenect" && !c.device.empty())
+    s.freenect.deviceIndex = std::stoi(c.device);  // loadConfig checked: 1-3 digits
   return s;
 }
+
+namespace {
 
 hal::GpioConfig gpioConfigFrom(const GpioConfig& c) {
   hal::GpioConfig g;

@@ -236,6 +236,14 @@ void readConfig(const toml::table& root, const std::string& file, DaemonConfig& 
   camera.rejectUnknown();
   if (c.camera.backend == "replay" && c.camera.path.empty())
     camera.fail("path", "backend \"replay\" needs path = \"DIR\" (a recording)");
+  // libfreenect numbers its Kinects 0, 1, ... (armcap cameras lists them); URIs are OpenNI2's.
+  if (c.camera.backend == "freenect" && !c.camera.device.empty() &&
+      (c.camera.device.size() > 3 ||
+       c.camera.device.find_first_not_of("0123456789") != std::string::npos))
+    camera.fail("device",
+                "backend \"freenect\" takes a device index \"0\" .. \"999\" (or \"\" "
+                "= the first), got " +
+                    quoted(c.camera.device));
 
   TableReader gpio = table("gpio");
   gpio.string("backend", c.gpio.backend, {"gpiod", "sim", "none"});

@@ -35,3 +35,5 @@ armcap_test(daemon_startup_test
   LABELS system
   TIMEOUT 600)
 add_dependencies(daemon_startup_test armcapd)
+# cameraSettingsFrom() is declared in the daemon's private appliance_impl.h.
+target_include_directories(daemon_startup_test PRIVATE ${PROJECT_SOURCE_DIR}/daemon/armcapd)

@@ -3,6 +3,8 @@
 #include <armcap/daemon/appliance.h>
 #include <armcap/daemon/config.h>
 
+#include "appliance_impl.h"
+
 #include <gtest/gtest.h>
 
 #include <sys/wait.h>
@@ -187,4 +189,16 @@ TEST(ArmcapdStartup, StatusLedsFollowTheStateAtTheSameInstant) {
   appliance.requestShutdown();
   loop.join();
   EXPECT_EQ(rc, 0);
+}
+
+// [camera] device reached only openni2 (review): freenect's index is set from it too.
+TEST(ArmcapdStartup, CameraDeviceReachesTheBackendItNames) {
+  const DaemonConfig freenect =
+      parseConfig("[camera]\nbackend = \"freenect\"\ndevice = \"2\"\n", "f.toml");
+  EXPECT_EQ(cameraSettingsFrom(freenect.camera).backend, "freenect");
+  EXPECT_EQ(cameraSettingsFrom(freenect.camera).freenect.deviceIndex, 2);
+  const DaemonConfig first = parseConfig("[camera]\nbackend = \"freenect\"\n", "f.toml");
+  EXPECT_EQ(cameraSettingsFrom(first.camera).freenect.deviceIndex, 0);
+  const DaemonConfig openni2 = parseConfig("[camera]\ndevice = \"1d27/0601@2/5\"\n", "o.toml");
+  EXPECT_EQ(cameraSettingsFrom(openni2.camera).openni2.uri, "1d27/0601@2/5");
 }

@@ -127,6 +127,13 @@ TEST(Config, EveryKindOfErrorIsOneLineNamingTheKey) {
             "armcapd.toml: [camera] path: backend \"replay\" needs path = \"DIR\" (a recording)");
   EXPECT_EQ(errorOf("[gpio]\nbackend = \"sim\"\n"),
             "armcapd.toml: [gpio] control: backend \"sim\" needs control = \"PATH\" (a FIFO)");
+  EXPECT_EQ(errorOf("[camera]\nbackend = \"freenect\"\ndevice = \"1d27/0601@2/5\"\n"),
+            "armcapd.toml: [camera] device: backend \"freenect\" takes a device index \"0\" .. "
+            "\"999\" (or \"\" = the first), got \"1d27/0601@2/5\"");
+  EXPECT_NE(errorOf("[camera]\nbackend = \"freenect\"\ndevice = \"-1\"\n"), "");
+  EXPECT_NE(errorOf("[camera]\nbackend = \"freenect\"\ndevice = \"1000\"\n"), "");
+  EXPECT_EQ(errorOf("[camera]\nbackend = \"freenect\"\ndevice = \"1\"\n"), "");
+  EXPECT_EQ(errorOf("[camera]\nbackend = \"openni2\"\ndevice = \"1d27/0601@2/5\"\n"), "");
   // subject 0 passed the check and start-up then failed to build the sim camera's scene.
   EXPECT_EQ(errorOf("[camera]\nsubject = 0\n"),
             "armcapd.toml: [camera] subject: expected a value in [1, 1e+06], got 0");

@@ -15,11 +15,15 @@ class ConfigError : public std::runtime_error {
 
 /// [camera]: which RGB-D source feeds the live capture.
 struct CameraConfig {
-  std::string backend = "openni2";   ///< "openni2" | "freenect" | "replay" | "sim"
-  std::string device;                ///< openni2/freenect: URI or index; empty = first device
-  std::string path;                  ///< replay: the recording directory (recording.md)
-  bool realtime = true;              ///< replay: deliver at the recorded pace
-  bool loop = false;                 ///< replay: start again at the end instead of stopping
+  std::string backend = "openni2";  ///< "openni2" | "freenect" | "replay" | "sim"
+  /// "" = the first device; openni2: a device URI; freenect: an index "0", "1", ... (a
+  /// non-number is a config error: libfreenect has no URIs).
+  std::string device;
+  std::string path;      ///< replay: the recording directory (recording.md)
+  bool realtime = true;  ///< replay: deliver at the recorded pace
+  /// replay (a recording directory; an .oni file plays once): start again at the end, with
+  /// timestamps and frame numbers running on (hal::ReplayOptions::loop).
+  bool loop = false;
   long long seed = 1;                ///< sim: the simulated motion and noise are fixed by it
   std::string side = "right";        ///< sim: which arm the simulated subject moves
   int subject = 1;                   ///< sim: reproducible anthropometry (armcap simulate)
