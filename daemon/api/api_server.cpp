@@ -157,6 +157,8 @@ struct ApiServer::Impl {
         return sendError(res, 409, "conflict", reply.reason);
       case CommandOutcome::Unavailable:
         return sendError(res, 503, "unavailable", reply.reason);
+      case CommandOutcome::Failed:
+        return sendError(res, 500, "internal error", reply.reason);
     }
   }
 

@@ -1,8 +1,13 @@
 // The REST API's view of armcapd: commands posted to the appliance's loop, its status copy.
 #include <armcap/daemon/api_backend.h>
 
+#include <armcap/daemon/api_recordings.h>
 #include <armcap/daemon/log.h>
 #include <armcap/daemon/storage.h>
+
+#include <chrono>
+#include <future>
+#include <memory>
 
 namespace armcap::daemon {
 
@@ -20,8 +25,10 @@ CommandReply fromSessionReply(const SessionReply& r) {
 
 class ApplianceApiBackend : public ApiBackend {
  public:
-  ApplianceApiBackend(Appliance& appliance, std::string databasePath)
-      : appliance_(appliance), databasePath_(std::move(databasePath)) {}
+  ApplianceApiBackend(Appliance& appliance, std::string databasePath, std::string recordingsDir)
+      : appliance_(appliance),
+        databasePath_(std::move(databasePath)),
+        recordingsDir_(std::move(recordingsDir)) {}
 
   StatusSnapshot status() override { return appliance_.status(); }
 
@@ -44,52 +51,120 @@ class ApplianceApiBackend : public ApiBackend {
     });
   }
 
+  // Three steps, so that the loop is never blocked on the disk: unlinking a session's kept
+  // images took 11 s for one minute of them (rm -rf of 3,600 files, 1.3 GB) on the loaded build
+  // VM, and the loop feeds the watchdog (30 s) and serves the button. 1. on the loop: may the
+  // session go, and where are its images; 2. here, on the HTTP worker: the images; 3. on the
+  // loop: the row, checked again (processing may have started meanwhile). The images go
+  // before the row: a folder that cannot be removed keeps the session for a retry, and a row
+  // is never deleted while its images stay.
   void deleteSession(int64_t sessionId, CommandReplyFn reply) override {
-    // On the loop thread: no session can start or stop between the check and the delete.
-    appliance_.post([this, sessionId, reply] {
-      CommandReply out;
-      out.sessionId = sessionId;
-      try {
-        if (!loopStorage_) loopStorage_ = std::make_unique<Storage>(databasePath_);
-        const auto session = loopStorage_->session(sessionId);
-        const auto job = loopStorage_->jobForSession(sessionId);
-        if (!session) {
-          out.outcome = CommandOutcome::NotFound;
-          out.reason = "no session " + std::to_string(sessionId);
-        } else if (session->state == SessionState::Recording ||
-                   appliance_.status().sessionId == sessionId) {
-          out.outcome = CommandOutcome::Conflict;
-          out.reason = "session " + std::to_string(sessionId) + " is recording: stop it first";
-        } else if (session->state == SessionState::Processing ||
-                   (job && job->state == JobState::Running)) {
-          out.outcome = CommandOutcome::Conflict;
-          out.reason = "session " + std::to_string(sessionId) + " is being processed";
-        } else if (!loopStorage_->deleteSession(sessionId)) {
-          out.outcome = CommandOutcome::NotFound;
-          out.reason = "no session " + std::to_string(sessionId);
-        } else {
-          logInfo("api: session %lld deleted", static_cast<long long>(sessionId));
+    auto checked = std::make_shared<std::promise<Deletable>>();
+    std::future<Deletable> answer = checked->get_future();
+    appliance_.post([this, sessionId, checked] { checked->set_value(checkDeletable(sessionId)); });
+    if (answer.wait_for(std::chrono::duration<double>(kLoopAnswer_s)) != std::future_status::ready)
+      return reply({CommandOutcome::Unavailable, "armcapd did not answer", sessionId});
+    const Deletable deletable = answer.get();
+    if (deletable.refusal.outcome != CommandOutcome::Accepted) return reply(deletable.refusal);
+
+    const RecordingRemoval removal =
+        removeSessionRecording(deletable.recordingPath, recordingsDir_);
+    const long long id = static_cast<long long>(sessionId);
+    switch (removal.outcome) {
+      case RecordingRemoval::Outcome::Outside:
+        logWarning("api: session %lld not deleted: its recording %s", id, removal.error.c_str());
+        return reply({CommandOutcome::Conflict,
+                      "session " + std::to_string(id) + " kept: its recording " + removal.error +
+                          ", which armcapd does not remove: remove it by hand, then delete again",
+                      sessionId});
+      case RecordingRemoval::Outcome::Failed:
+        logError("api: session %lld not deleted: %s", id, removal.error.c_str());
+        return reply({CommandOutcome::Failed,
+                      "session " + std::to_string(id) + " kept: " + removal.error +
+                          " (what was removed stays removed; delete again to retry)",
+                      sessionId});
+      case RecordingRemoval::Outcome::Removed:
+        logInfo("api: session %lld: recording %s removed (%ju files and folders)", id,
+                removal.folder.c_str(), removal.entries);
+        break;
+      case RecordingRemoval::Outcome::Absent:
+        break;
+    }
+    const bool imagesRemoved = removal.outcome == RecordingRemoval::Outcome::Removed;
+    appliance_.post([this, sessionId, imagesRemoved, reply] {
+      CommandReply out = checkDeletable(sessionId).refusal;
+      if (out.outcome == CommandOutcome::Accepted) {
+        try {
+          if (loopStorage_->deleteSession(sessionId))
+            logInfo("api: session %lld deleted", static_cast<long long>(sessionId));
+          else
+            out = {CommandOutcome::NotFound, "no session " + std::to_string(sessionId), sessionId};
+        } catch (const StorageError& e) {
+          loopStorage_.reset();
+          out = {CommandOutcome::Unavailable, e.what(), sessionId};
         }
-      } catch (const StorageError& e) {
-        loopStorage_.reset();
-        out.outcome = CommandOutcome::Unavailable;
-        out.reason = e.what();
+      }
+      // Said, not hidden: the images are gone but the session stays (a retry deletes it).
+      if (out.outcome != CommandOutcome::Accepted && imagesRemoved) {
+        logWarning("api: session %lld: recording removed but the session kept: %s",
+                   static_cast<long long>(sessionId), out.reason.c_str());
+        out.reason += " (its recording was removed; delete again to remove the session)";
       }
       reply(out);
     });
   }
 
  private:
+  static constexpr double kLoopAnswer_s = 5.0;  // as long as the server waits for a command
+
+  struct Deletable {
+    CommandReply refusal;  // outcome Accepted: it may be deleted
+    std::string recordingPath;
+  };
+
+  // Loop thread: no session can start or stop while this runs.
+  Deletable checkDeletable(int64_t sessionId) {
+    Deletable d;
+    CommandReply& out = d.refusal;
+    out.sessionId = sessionId;
+    try {
+      if (!loopStorage_) loopStorage_ = std::make_unique<Storage>(databasePath_);
+      const auto session = loopStorage_->session(sessionId);
+      const auto job = loopStorage_->jobForSession(sessionId);
+      if (!session) {
+        out.outcome = CommandOutcome::NotFound;
+        out.reason = "no session " + std::to_string(sessionId);
+      } else if (session->state == SessionState::Recording ||
+                 appliance_.status().sessionId == sessionId) {
+        out.outcome = CommandOutcome::Conflict;
+        out.reason = "session " + std::to_string(sessionId) + " is recording: stop it first";
+      } else if (session->state == SessionState::Processing ||
+                 (job && job->state == JobState::Running)) {
+        out.outcome = CommandOutcome::Conflict;
+        out.reason = "session " + std::to_string(sessionId) + " is being processed";
+      } else {
+        d.recordingPath = session->recordingPath;
+      }
+    } catch (const StorageError& e) {
+      loopStorage_.reset();
+      out.outcome = CommandOutcome::Unavailable;
+      out.reason = e.what();
+    }
+    return d;
+  }
+
   Appliance& appliance_;
   std::string databasePath_;
+  std::string recordingsDir_;
   std::unique_ptr<Storage> loopStorage_;  // loop thread only
 };
 
 }  // namespace
 
-std::unique_ptr<ApiBackend> makeApplianceApiBackend(Appliance& appliance,
-                                                    std::string databasePath) {
-  return std::make_unique<ApplianceApiBackend>(appliance, std::move(databasePath));
+std::unique_ptr<ApiBackend> makeApplianceApiBackend(Appliance& appliance, std::string databasePath,
+                                                    std::string recordingsDir) {
+  return std::make_unique<ApplianceApiBackend>(appliance, std::move(databasePath),
+                                               std::move(recordingsDir));
 }
 
 ApiSettings apiSettingsFrom(const DaemonConfig& config) {
@@ -105,7 +180,7 @@ ApiSettings apiSettingsFrom(const DaemonConfig& config) {
 
 int runApplianceWithApi(Appliance& appliance, const DaemonConfig& config) {
   const std::unique_ptr<ApiBackend> backend =
-      makeApplianceApiBackend(appliance, config.databasePath());
+      makeApplianceApiBackend(appliance, config.databasePath(), config.recordingsPath());
   ApiServer server(apiSettingsFrom(config), *backend);
   appliance.post([&] {
     try {

@@ -1,13 +1,13 @@
 # tests/api: armcapd's REST API and dashboard (issue 7).
 armcap_test(api_unit_test
-  SOURCES api_unit_test.cpp api_server_test.cpp
+  SOURCES api_unit_test.cpp api_server_test.cpp api_recordings_test.cpp
   LIBS daemon_api PkgConfig::HTTPLIB
   LABELS unit)
 
 # The real armcapd on loopback (sim camera, sim GPIO, port 0): endpoints, auth, TLS, errors.
 armcap_test(api_system_test
   SOURCES api_system_test.cpp
-  LIBS PkgConfig::HTTPLIB nlohmann_json::nlohmann_json
+  LIBS daemon_storage PkgConfig::HTTPLIB nlohmann_json::nlohmann_json
   LABELS system
   TIMEOUT 600)
 add_dependencies(api_system_test armcapd)

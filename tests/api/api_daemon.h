@@ -57,6 +57,7 @@ class ApiDaemon {
   std::string listen = "127.0.0.1:0";
   std::string tlsCert, tlsKey;
   std::string schedule = "immediate";
+  bool keepRecording = false;  ///< [session] keep_recording: images in STATE_DIR/recordings
 
   fs::path dir() const { return dir_; }
   fs::path stateDir() const { return dir_ / "state"; }
@@ -76,6 +77,7 @@ class ApiDaemon {
       if (!tlsCert.empty())
         config << "tls_cert = \"" << tlsCert << "\"\ntls_key = \"" << tlsKey << "\"\n";
       config << "[jobs]\nschedule = \"" << schedule << "\"\n";
+      if (keepRecording) config << "[session]\nkeep_recording = true\n";
     }
     const std::string configPath = (dir_ / "armcapd.toml").string();
     const std::string logPath = (dir_ / "armcapd.log").string();

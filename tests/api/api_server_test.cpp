@@ -39,7 +39,9 @@ class FakeBackend : public ApiBackend {
   void processSession(int64_t, CommandReplyFn reply) override {
     reply({CommandOutcome::NotFound, "no session", 0});
   }
+  // Session 5's images cannot be removed (a Failed delete); every other one is recording.
   void deleteSession(int64_t id, CommandReplyFn reply) override {
+    if (id == 5) return reply({CommandOutcome::Failed, "session 5 kept: cannot remove it", id});
     reply({CommandOutcome::Conflict, "session " + std::to_string(id) + " is recording", id});
   }
   CommandReplyFn pendingStop;  // called late by the test: must stay safe
@@ -86,6 +88,12 @@ TEST_F(ApiServerFake, ConfiguredTokenNoTokenFileAndPortFile) {
   EXPECT_EQ(started->status, 201);
   EXPECT_EQ(started->body, "{\"result\":\"recording\",\"session_id\":7}");
   EXPECT_EQ(cli.Delete("/api/v1/sessions/3")->status, 409);
+  const auto failed = cli.Delete("/api/v1/sessions/5");  // 500 with the JSON error body
+  ASSERT_TRUE(failed);
+  EXPECT_EQ(failed->status, 500);
+  EXPECT_EQ(failed->get_header_value("Content-Type"), "application/json");
+  EXPECT_EQ(failed->body,
+            "{\"detail\":\"session 5 kept: cannot remove it\",\"error\":\"internal error\"}");
   EXPECT_EQ(cli.Post("/api/v1/sessions/3/process", "", "application/json")->status, 404);
   server.stop();
   EXPECT_FALSE(fs::exists(dir_ / "api.port"));

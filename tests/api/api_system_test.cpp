@@ -1,6 +1,8 @@
 // The REST API of the real armcapd over loopback HTTP(S): every endpoint, auth, TLS, errors.
 #include "api_daemon.h"
 
+#include <armcap/daemon/storage.h>
+
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
 
@@ -9,9 +11,11 @@
 #include <cstdlib>
 #include <regex>
 
+using armcap::daemon::Storage;
 using armcap::test::ApiDaemon;
 using armcap::test::sleepFor;
 using json = nlohmann::json;
+namespace fs = std::filesystem;
 
 namespace {
 
@@ -53,6 +57,7 @@ class ApiSystem : public ::testing::Test {
   void SetUp() override {
     daemon_ = std::make_unique<ApiDaemon>(
         ::testing::UnitTest::GetInstance()->current_test_info()->name());
+    configure(*daemon_);
     ASSERT_TRUE(daemon_->start()) << daemon_->log();
     cli_ = daemon_->client();
     // The API is up before READY; the tests start from an idle box with its camera streaming.
@@ -63,6 +68,9 @@ class ApiSystem : public ::testing::Test {
       EXPECT_EQ(daemon_->terminate(), 0) << daemon_->log();
     }
   }
+
+  // Settings of a derived fixture's daemon, before it starts.
+  virtual void configure(ApiDaemon&) {}
 
   // Records for about seconds through the API and waits until the session is processed.
   int64_t recordProcessedSession(double seconds) {
@@ -199,7 +207,9 @@ TEST_F(ApiSystem, SessionLifecycleExportsAndDelete) {
                                  detail["report"]["ik"]["samples"].get<double>());
   EXPECT_GT(fraction, 0.0);
   EXPECT_LE(fraction, 1.0);
-  if (quality["measured_rate_Hz"].get<double>() >= 25) EXPECT_GT(fraction, 0.9) << quality;
+  if (quality["measured_rate_Hz"].get<double>() >= 25) {
+    EXPECT_GT(fraction, 0.9) << quality;
+  }
 
   // The files of cli.md with their media types and attachment names.
   const std::string base = "/api/v1/sessions/" + std::to_string(id) + "/";
@@ -242,6 +252,70 @@ TEST_F(ApiSystem, SessionLifecycleExportsAndDelete) {
   expectError(cli_->Get("/api/v1/sessions/" + std::to_string(id)), 404, "deleted session");
   expectError(cli_->Get(base + "angles.csv"), 404, "deleted file");
   expectError(cli_->Delete("/api/v1/sessions/" + std::to_string(id)), 404, "second delete");
+  EXPECT_EQ(body(cli_->Get("/api/v1/sessions"))["sessions"].size(), 0u);
+}
+
+class ApiSystemKeepRecording : public ApiSystem {
+ protected:
+  void configure(ApiDaemon& daemon) override { daemon.keepRecording = true; }
+};
+
+// DELETE once removed only the database row, leaving the session's kept images (hundreds of
+// MB, and the patient's pictures) in STATE_DIR/recordings. Now the folder goes first, then
+// the row; a folder that is a link out of the recordings directory is refused (409) and
+// neither it, what it points at, nor the session is touched, so a retry works once it is
+// dealt with.
+TEST_F(ApiSystemKeepRecording, DeleteRemovesTheKeptImagesAndOnlyInsideTheRecordingsDirectory) {
+  const int64_t first = recordProcessedSession(2.5);
+  sleepFor(1.2);  // a new session needs a second later start to sort apart
+  const int64_t second = recordProcessedSession(2.5);
+  const fs::path recordings = daemon_->stateDir() / "recordings";
+  const fs::path firstFolder = recordings / ("session-" + std::to_string(first));
+  const fs::path secondFolder = recordings / ("session-" + std::to_string(second));
+  size_t firstFiles = 0;
+  for (const auto& entry : fs::recursive_directory_iterator(firstFolder)) {
+    (void)entry;
+    ++firstFiles;
+  }
+  ASSERT_TRUE(fs::exists(firstFolder / "camera.json")) << daemon_->log();
+  ASSERT_GT(firstFiles, 10u);  // camera.json, the indexes and a pair of images per frame
+
+  // The second session's folder moved out and replaced by a link to it: refused, untouched.
+  const fs::path moved = daemon_->dir() / "moved-out";
+  fs::rename(secondFolder, moved);
+  fs::create_directory_symlink(moved, secondFolder);
+  const auto refused = cli_->Delete("/api/v1/sessions/" + std::to_string(second));
+  expectError(refused, 409, "delete through a link");
+  EXPECT_NE(refused->body.find("symbolic link"), std::string::npos) << refused->body;
+  EXPECT_TRUE(fs::exists(moved / "camera.json"));
+  EXPECT_TRUE(fs::is_symlink(secondFolder));
+  EXPECT_EQ(cli_->Get("/api/v1/sessions/" + std::to_string(second))->status, 200);
+
+  // The first: 204, its folder and its row gone, the log says what was removed.
+  const auto deleted = cli_->Delete("/api/v1/sessions/" + std::to_string(first));
+  ASSERT_TRUE(deleted);
+  EXPECT_EQ(deleted->status, 204) << deleted->body;
+  EXPECT_FALSE(fs::exists(fs::symlink_status(firstFolder)));
+  EXPECT_TRUE(fs::exists(recordings));
+  {
+    Storage storage((daemon_->stateDir() / "armcap.db").string());
+    EXPECT_FALSE(storage.session(first).has_value());
+    EXPECT_TRUE(storage.session(second).has_value());
+  }
+  expectError(cli_->Get("/api/v1/sessions/" + std::to_string(first)), 404, "deleted session");
+  EXPECT_NE(
+      daemon_->log().find("api: session " + std::to_string(first) + ": recording " +
+                          fs::canonical(recordings).string() + "/session-" + std::to_string(first) +
+                          " removed (" + std::to_string(firstFiles + 1) + " files and folders)"),
+      std::string::npos)
+      << daemon_->log();
+
+  // The link removed by hand: the retry deletes the session (nothing left to remove).
+  fs::remove(secondFolder);
+  const auto retried = cli_->Delete("/api/v1/sessions/" + std::to_string(second));
+  ASSERT_TRUE(retried);
+  EXPECT_EQ(retried->status, 204) << retried->body;
+  EXPECT_TRUE(fs::exists(moved / "camera.json"));  // never armcapd's to remove once moved out
   EXPECT_EQ(body(cli_->Get("/api/v1/sessions"))["sessions"].size(), 0u);
 }
 

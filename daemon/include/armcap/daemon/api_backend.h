@@ -10,10 +10,14 @@
 
 namespace armcap::daemon {
 
-/// Commands go to the appliance's event loop (start/stop/process as the button would, delete
-/// on the loop so it cannot race a session starting); status is the appliance's snapshot.
-/// databasePath: the loop-thread connection delete uses, opened on first use.
-std::unique_ptr<ApiBackend> makeApplianceApiBackend(Appliance& appliance, std::string databasePath);
+/// Commands go to the appliance's event loop (start/stop/process as the button would; delete
+/// checks and deletes the row on the loop so it cannot race a session starting, and removes
+/// the session's kept images in between on the calling HTTP worker, off the loop); status is
+/// the appliance's snapshot.
+/// databasePath: the loop-thread connection delete uses, opened on first use. recordingsDir
+/// (DaemonConfig::recordingsPath()): delete removes a session's kept images only inside it.
+std::unique_ptr<ApiBackend> makeApplianceApiBackend(Appliance& appliance, std::string databasePath,
+                                                    std::string recordingsDir);
 
 /// [api] of the configuration as server settings.
 ApiSettings apiSettingsFrom(const DaemonConfig& config);

@@ -28,6 +28,7 @@ enum class CommandOutcome {
   NotFound,     ///< 404: no such session
   Conflict,     ///< 409: does not apply now (reason says why)
   Unavailable,  ///< 503: the daemon did not answer in time, or is stopping
+  Failed,       ///< 500: the daemon tried and failed (reason says what is left as it was)
 };
 
 struct CommandReply {
@@ -53,7 +54,8 @@ class ApiBackend {
   virtual void stopSession(CommandReplyFn reply) = 0;
   /// Queue a stored session now, bypassing the nightly window.
   virtual void processSession(int64_t sessionId, CommandReplyFn reply) = 0;
-  /// Delete a session and all derived data; Conflict while it records or is processed.
+  /// Delete a session and all derived data (its kept images too); Conflict while it records
+  /// or is processed; Failed when some of it could not be removed (the session is kept).
   virtual void deleteSession(int64_t sessionId, CommandReplyFn reply) = 0;
 };
 
