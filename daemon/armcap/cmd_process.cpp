@@ -17,7 +17,9 @@ int runProcess(int argc, char** argv) {
       "Runs the whole offline pipeline on a recording (spec/recording.md): marker detection "
       "and tracking, depth lifting, resampling to 30 Hz, gap filling, zero-phase low-pass "
       "filtering and constrained IK. Writes markers.trc, angles.csv, angles.mot and "
-      "report.json into --out.",
+      "report.json into --out. The subject comes, key by key, from the flags, else the "
+      "recording's subject.json, else --config's [subject], else the defaults (report.json "
+      "\"subject_source\" says which).",
       argv[0]};
   std::string input, outDir, configPath, side, sex, cameraJson;
   std::optional<double> upperArm_m, forearm_m, height_m, mass_kg;
@@ -39,8 +41,8 @@ int runProcess(int argc, char** argv) {
       ->check(CLI::Range(10.0, 300.0));
   app.add_option("--sex", sex, "anthropometric tables")->check(CLI::IsMember({"male", "female"}));
   app.add_option("--config", configPath,
-                 "TOML settings: [pipeline] [subject] [markers] [tracker] [depth] (armcapd.toml "
-                 "works as is)");
+                 "TOML settings: [pipeline] [markers] [tracker] [depth], and [subject] for what "
+                 "the recording's subject.json does not say (armcapd.toml works as is)");
   app.add_option("--depth-sampling", depthSampling,
                  "marker depth: plane (robust plane over the quad), median, or paper (centre "
                  "pixel, 3x3 mean when missing)")
@@ -55,14 +57,14 @@ int runProcess(int argc, char** argv) {
   daemon::ProcessSettings settings;
   try {
     if (!configPath.empty()) daemon::loadProcessConfig(configPath, settings);
-    // Flags last: they override the config file and subject.json.
-    if (!side.empty())
-      settings.subject.side = side == "left" ? algo::Side::Left : algo::Side::Right;
-    if (upperArm_m) settings.subject.upperArm_m = *upperArm_m;
-    if (forearm_m) settings.subject.forearm_m = *forearm_m;
-    if (height_m) settings.subject.height_m = *height_m;
-    if (mass_kg) settings.subject.mass_kg = *mass_kg;
-    if (!sex.empty()) settings.subject.sex = sex == "male" ? algo::Sex::Male : algo::Sex::Female;
+    // Flags win over subject.json, which wins over the config's [subject] (processRecording).
+    daemon::SubjectOverrides& flags = settings.subjectFlags;
+    if (!side.empty()) flags.side = side == "left" ? algo::Side::Left : algo::Side::Right;
+    flags.upperArm_m = upperArm_m;
+    flags.forearm_m = forearm_m;
+    flags.height_m = height_m;
+    flags.mass_kg = mass_kg;
+    if (!sex.empty()) flags.sex = sex == "male" ? algo::Sex::Male : algo::Sex::Female;
     if (!depthSampling.empty())
       settings.markers.depth.sampling = algo::depthSamplingFromString(depthSampling.c_str());
     settings.cameraJsonPath = cameraJson;

@@ -43,46 +43,78 @@ hal::CameraInfo withCameraJson(hal::CameraInfo info, const std::string& path) {
   return info;
 }
 
-// subject.json of the recording, then the overrides (flags or config), into the trajectory
-// stage's SubjectInfo.
-SubjectInfo resolveSubject(const std::optional<hal::SubjectInfo>& file,
-                           const SubjectOverrides& overrides, const std::string& directory) {
-  SubjectInfo subject;
-  const std::string where = directory + "/subject.json";
-  if (file) {
-    if (file->side) {
-      if (*file->side == "right")
-        subject.side = algo::Side::Right;
-      else if (*file->side == "left")
-        subject.side = algo::Side::Left;
-      else
-        throw ProcessError(where + ": side must be \"left\" or \"right\", got \"" + *file->side +
-                           "\"");
-    }
-    if (file->upperArmLength_m) subject.upperArm_m = *file->upperArmLength_m;
-    if (file->forearmLength_m) subject.forearm_m = *file->forearmLength_m;
-    if (file->height_m) subject.body.height_m = *file->height_m, subject.bodyGiven = true;
-    if (file->mass_kg) subject.body.mass_kg = *file->mass_kg, subject.bodyGiven = true;
-    if (file->sex) {
-      if (*file->sex == "male")
-        subject.body.sex = algo::Sex::Male;
-      else if (*file->sex == "female")
-        subject.body.sex = algo::Sex::Female;
-      else
-        throw ProcessError(where + ": sex must be \"male\" or \"female\", got \"" + *file->sex +
-                           "\"");
-      subject.bodyGiven = true;
-    }
+// subject.json of the recording as one layer of subject values (its strings checked).
+SubjectOverrides subjectFileLayer(const hal::SubjectInfo& file, const std::string& where) {
+  SubjectOverrides layer;
+  if (file.side) {
+    if (*file.side == "right")
+      layer.side = algo::Side::Right;
+    else if (*file.side == "left")
+      layer.side = algo::Side::Left;
+    else
+      throw ProcessError(where + ": side must be \"left\" or \"right\", got \"" + *file.side +
+                         "\"");
   }
-  if (overrides.side) subject.side = *overrides.side;
-  // A length of 0 (config files) means "estimate from the data".
-  if (overrides.upperArm_m)
-    subject.upperArm_m = *overrides.upperArm_m > 0 ? *overrides.upperArm_m : algo::kNaN;
-  if (overrides.forearm_m)
-    subject.forearm_m = *overrides.forearm_m > 0 ? *overrides.forearm_m : algo::kNaN;
-  if (overrides.height_m) subject.body.height_m = *overrides.height_m, subject.bodyGiven = true;
-  if (overrides.mass_kg) subject.body.mass_kg = *overrides.mass_kg, subject.bodyGiven = true;
-  if (overrides.sex) subject.body.sex = *overrides.sex, subject.bodyGiven = true;
+  layer.upperArm_m = file.upperArmLength_m;
+  layer.forearm_m = file.forearmLength_m;
+  layer.height_m = file.height_m;
+  layer.mass_kg = file.mass_kg;
+  if (file.sex) {
+    if (*file.sex == "male")
+      layer.sex = algo::Sex::Male;
+    else if (*file.sex == "female")
+      layer.sex = algo::Sex::Female;
+    else
+      throw ProcessError(where + ": sex must be \"male\" or \"female\", got \"" + *file.sex + "\"");
+  }
+  return layer;
+}
+
+// Puts every value the layer gives over what subject holds, noting its source. A length of
+// 0 (config files) means "estimate from the data".
+void applySubjectLayer(const SubjectOverrides& layer, const std::string& source,
+                       SubjectInfo& subject, SubjectSources& sources) {
+  if (layer.side) {
+    subject.side = *layer.side;
+    sources.side = source;
+  }
+  if (layer.upperArm_m) {
+    subject.upperArm_m = *layer.upperArm_m != 0 ? *layer.upperArm_m : algo::kNaN;
+    sources.upperArm = source;
+  }
+  if (layer.forearm_m) {
+    subject.forearm_m = *layer.forearm_m != 0 ? *layer.forearm_m : algo::kNaN;
+    sources.forearm = source;
+  }
+  if (layer.height_m) {
+    subject.body.height_m = *layer.height_m;
+    sources.height = source;
+  }
+  if (layer.mass_kg) {
+    subject.body.mass_kg = *layer.mass_kg;
+    sources.mass = source;
+  }
+  if (layer.sex) {
+    subject.body.sex = *layer.sex;
+    sources.sex = source;
+  }
+  if (layer.height_m || layer.mass_kg || layer.sex) subject.bodyGiven = true;
+}
+
+// The subject of a run, per key from the first source that gives it: the command line, the
+// recording's subject.json, the config file's [subject], the built-in defaults
+// (recording.md: "command-line flags override it"; a clinic's config must not turn a
+// left-arm recording into a right arm).
+SubjectInfo resolveSubject(const std::optional<hal::SubjectInfo>& file,
+                           const ProcessSettings& settings, const std::string& directory,
+                           SubjectSources& sources) {
+  SubjectInfo subject;
+  sources = SubjectSources{};
+  applySubjectLayer(settings.subject, "config", subject, sources);
+  if (file)
+    applySubjectLayer(subjectFileLayer(*file, directory + "/subject.json"), "subject.json", subject,
+                      sources);
+  applySubjectLayer(settings.subjectFlags, "command line", subject, sources);
   auto check = [](double value, double lo, double hi, const char* what) {
     if (std::isnan(value)) return;
     if (!(value >= lo && value <= hi)) {
@@ -157,7 +189,7 @@ ProcessResult processRecording(const std::string& recordingDir, const std::strin
     cameraInfo = withCameraJson(cameraInfo, settings.cameraJsonPath);
   }
   const SubjectInfo subject = resolveSubject(replay ? replay->recording().subject : std::nullopt,
-                                             settings.subject, recordingDir);
+                                             settings, recordingDir, result.subjectSources);
   if (replay && replay->pairedFrameCount() == 0)
     throw ProcessError(recordingDir + ": no colour frame has a depth frame within " +
                        std::to_string(settings.maxPairGap_s) + " s (depth.txt)");
@@ -251,6 +283,13 @@ ProcessResult processRecording(const std::string& recordingDir, const std::strin
     result.timings.total_s = secondsSince(totalStart);
     nlohmann::json report = nlohmann::json::parse(trajectoryReportJson(result.trajectory));
     report["tracking"] = nlohmann::json::parse(trackingReportJson(result));
+    const SubjectSources& from = result.subjectSources;
+    report["subject_source"] = {{"side", from.side},
+                                {"upper_arm_length_m", from.upperArm},
+                                {"forearm_length_m", from.forearm},
+                                {"height_m", from.height},
+                                {"mass_kg", from.mass},
+                                {"sex", from.sex}};
     const std::string path = (std::filesystem::path(outDir) / "report.json").string();
     std::ofstream out(path);
     out << report.dump(2) << "\n";

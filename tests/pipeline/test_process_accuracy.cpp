@@ -1,54 +1,25 @@
 // `armcap process` end to end: simulate -> process -> eval on shortened trials of the paper's
-// protocol (targets of Table I with margin), the Fig. 5 occlusion, and its error paths.
+// protocol (targets of Table I with margin), the Fig. 5 occlusion, where the subject comes from
+// (flags, subject.json, --config), and its error paths.
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
 
-#include <sys/wait.h>
-
 #include <algorithm>
 #include <cstdio>
-#include <cstdlib>
 #include <filesystem>
 #include <fstream>
-#include <sstream>
 #include <string>
+
+#include "armcap_run.h"
 
 namespace armcap {
 namespace {
 
 namespace fs = std::filesystem;
 
-const std::string kArmcap = std::string(ARMCAP_BINARY_DIR) + "/daemon/armcap/armcap";
-
-struct CommandRun {
-  int exitCode = -1;
-  std::string out, err;
-};
-
-// Runs `armcap ARGS`, capturing stdout and stderr into files of the work directory.
-CommandRun armcap(const std::string& args, const fs::path& work) {
-  const fs::path out = work / "stdout.txt", err = work / "stderr.txt";
-  const std::string command = kArmcap + " " + args + " > " + out.string() + " 2> " + err.string();
-  const int status = std::system(command.c_str());
-  CommandRun r;
-  r.exitCode = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-  auto slurp = [](const fs::path& p) {
-    std::ifstream in(p);
-    std::stringstream s;
-    s << in.rdbuf();
-    return s.str();
-  };
-  r.out = slurp(out);
-  r.err = slurp(err);
-  return r;
-}
-
-fs::path workDir(const std::string& name) {
-  const fs::path dir = fs::temp_directory_path() / ("armcap-test-process-" + name);
-  fs::remove_all(dir);
-  fs::create_directories(dir);
-  return dir;
-}
+using test::armcap;
+using test::CommandRun;
+using test::workDir;
 
 // simulate -> process -> eval --json; returns the eval JSON.
 nlohmann::json simulateProcessEval(const fs::path& work, const std::string& simulateArgs) {
@@ -122,6 +93,94 @@ TEST(ProcessAccuracy, ElbowCoveredFor150FramesIsBridgedByTheOcclusionIk) {
   const nlohmann::json& elbow = report["tracking"]["markers"]["elbow"];
   EXPECT_GE(elbow["lost"].get<double>(), 140.0 / 480);
   EXPECT_GE(elbow["samples_left_to_occlusion_ik"].get<int>(), 140);
+}
+
+nlohmann::json readJson(const fs::path& path) {
+  std::ifstream in(path);
+  return nlohmann::json::parse(in, nullptr, false);
+}
+
+// `armcap process REC --out WORK/OUT --quiet ARGS`, which must succeed; its report.json.
+nlohmann::json processReport(const std::string& rec, const fs::path& work, const std::string& out,
+                             const std::string& args) {
+  const CommandRun run =
+      armcap("process " + rec + " --out " + (work / out).string() + " --quiet " + args, work);
+  EXPECT_EQ(run.exitCode, 0) << run.err;
+  return readJson(work / out / "report.json");
+}
+
+// Review finding (2026-12-12): `--config config/armcapd.toml`, whose [subject] sets every key
+// (side "right", 1.75 m, 75 kg...), replaced a left-arm recording's subject.json and the arm
+// was solved as a right arm (abduction RMS 25 deg, r -1.0). Now, per key: flags, then
+// subject.json, then the config's [subject], then the defaults.
+TEST(ProcessSubject, RecordingSubjectJsonWinsOverTheConfigAndFlagsWinOverBoth) {
+  const fs::path work = workDir("subject");
+  const std::string config = std::string(ARMCAP_TEST_DATA_DIR) + "/../../config/armcapd.toml";
+  const std::string rec = (work / "rec").string();
+  const CommandRun sim =
+      armcap("simulate --out " + rec +
+                 " --quiet --side left --subject 3 --trial 2 --seed 302 --duration 14",
+             work);
+  ASSERT_EQ(sim.exitCode, 0) << sim.err;
+  const nlohmann::json report = processReport(rec, work, "out", "--config " + config);
+  ASSERT_FALSE(report.is_discarded());
+  const CommandRun eval = armcap(
+      "eval --json --truth " + rec + "/truth.csv --estimate " + (work / "out/angles.csv").string(),
+      work);
+  ASSERT_EQ(eval.exitCode, 0) << eval.err;
+  const nlohmann::json agreement = nlohmann::json::parse(eval.out, nullptr, false);
+  ASSERT_FALSE(agreement.is_discarded()) << eval.out;
+  // The trial and tolerances of ShortTrialMeetsTheTableOneTargetsWithMargin, on the left arm:
+  // measured RMS 0.10 / 0.30 / 1.50 / 0.66 deg, r >= 0.995 (with the bug: abduction 25 deg,
+  // r -1.0).
+  for (const char* joint : kJoints) {
+    const nlohmann::json& j = agreement["joints"][joint];
+    std::printf("%-20s RMS %.2f deg  r %.4f\n", joint, j["rms_deg"].get<double>(),
+                j["pearson_r"].get<double>());
+    EXPECT_LE(j["rms_deg"].get<double>(), 1.6) << joint;
+    EXPECT_GE(j["pearson_r"].get<double>(), 0.98) << joint;
+  }
+  EXPECT_EQ(report["subject"]["side"], "left");
+  const nlohmann::json& source = report["subject_source"];
+  EXPECT_EQ(source["side"], "subject.json");
+  EXPECT_EQ(source["upper_arm_length_m"], "subject.json");
+  EXPECT_EQ(source["forearm_length_m"], "subject.json");
+  EXPECT_EQ(source["height_m"], "subject.json");
+  EXPECT_EQ(source["mass_kg"], "subject.json");
+  EXPECT_EQ(source["sex"], "config");  // simulate writes no sex: the config's "male"
+  // The simulator's true lengths (subject.json), not the config's 0 (= estimate).
+  std::ifstream subjectFile(rec + "/subject.json");
+  const nlohmann::json truthSubject = nlohmann::json::parse(subjectFile, nullptr, false);
+  ASSERT_FALSE(truthSubject.is_discarded());
+  EXPECT_EQ(report["segment_lengths"]["upper_arm"]["source"], "measured");
+  EXPECT_NEAR(report["segment_lengths"]["upper_arm"]["length_m"].get<double>(),
+              truthSubject["upper_arm_length_m"].get<double>(), 1e-9);
+  EXPECT_NEAR(report["subject"]["height_m"].get<double>(), truthSubject["height_m"].get<double>(),
+              1e-9);
+
+  // A flag still overrides subject.json (and the config), key by key.
+  const nlohmann::json flaggedReport =
+      processReport(rec, work, "flagged", "--side right --mass 60 --config " + config);
+  ASSERT_FALSE(flaggedReport.is_discarded());
+  EXPECT_EQ(flaggedReport["subject"]["side"], "right");
+  EXPECT_NEAR(flaggedReport["subject"]["mass_kg"].get<double>(), 60.0, 1e-12);
+  EXPECT_EQ(flaggedReport["subject_source"]["side"], "command line");
+  EXPECT_EQ(flaggedReport["subject_source"]["mass_kg"], "command line");
+  EXPECT_EQ(flaggedReport["subject_source"]["height_m"], "subject.json");
+
+  // Without subject.json the config's [subject] is what is left above the defaults.
+  fs::remove(work / "rec/subject.json");
+  const std::string noSubject = (work / "no-subject.toml").string();
+  std::ofstream(noSubject) << "[subject]\nside = \"left\"\nheight_m = 1.62\n";
+  const nlohmann::json configReport = processReport(rec, work, "config", "--config " + noSubject);
+  ASSERT_FALSE(configReport.is_discarded());
+  EXPECT_EQ(configReport["subject"]["side"], "left");
+  EXPECT_NEAR(configReport["subject"]["height_m"].get<double>(), 1.62, 1e-12);
+  EXPECT_EQ(configReport["subject_source"]["side"], "config");
+  EXPECT_EQ(configReport["subject_source"]["height_m"], "config");
+  EXPECT_EQ(configReport["subject_source"]["mass_kg"], "default");
+  EXPECT_EQ(configReport["subject_source"]["upper_arm_length_m"], "default");
+  EXPECT_EQ(configReport["segment_lengths"]["upper_arm"]["source"], "estimated");
 }
 
 TEST(ProcessErrors, BadRecordingsAndSettingsGiveOneLineAndNonZeroExit) {

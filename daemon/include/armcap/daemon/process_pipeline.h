@@ -22,7 +22,8 @@ class ProcessError : public std::runtime_error {
   using std::runtime_error::runtime_error;
 };
 
-/// Subject values given on the command line or in the config; each overrides subject.json.
+/// Subject values from one source (the command line, or the --config file's [subject]);
+/// each value given replaces the one of the source below it, per key.
 struct SubjectOverrides {
   std::optional<algo::Side> side;
   std::optional<double> upperArm_m;
@@ -36,8 +37,13 @@ struct SubjectOverrides {
 struct ProcessSettings {
   MarkerPipelineSettings markers;  ///< [markers], [tracker], [depth]
   TrajectorySettings trajectory;   ///< [pipeline]
-  SubjectOverrides subject;        ///< [subject], then the flags
-  double maxPairGap_s = 0.02;      ///< colour/depth pairing window (recording.md)
+  /// Where the subject comes from, per key, first that gives it: subjectFlags, the
+  /// recording's subject.json, subject (the --config file's [subject]), built-in defaults.
+  /// A config file holds a clinic's defaults and must not turn a recording's own subject
+  /// (its arm, its measured lengths) into another; the command line is the user's word.
+  SubjectOverrides subject;       ///< [subject] of the config: under subject.json
+  SubjectOverrides subjectFlags;  ///< the command line: over subject.json
+  double maxPairGap_s = 0.02;     ///< colour/depth pairing window (recording.md)
   /// .oni inputs only: a camera.json whose intrinsics and body_from_camera replace what
   /// OpenNI2 reports ("" = OpenNI2's FOV-derived intrinsics and the default mounting).
   std::string cameraJsonPath;
@@ -46,7 +52,8 @@ struct ProcessSettings {
 /// Reads a TOML file into settings (values absent from the file keep what settings holds).
 /// Sections: [pipeline] resample_rate_hz, max_gap_s, filter_cutoff_hz, filter_order,
 /// ik_window_samples (the keys of config/armcapd.toml); [subject] side, upper_arm_length_m,
-/// forearm_length_m, height_m, mass_kg, sex (0 lengths = estimate); [markers] dictionary,
+/// forearm_length_m, height_m, mass_kg, sex (0 lengths = estimate; into settings.subject,
+/// which a recording's subject.json overrides key by key); [markers] dictionary,
 /// shoulder_id, elbow_id, hand_id, size_m; [tracker] reanchor_every_frames, roi_upsample,
 /// roi_margin_sides, full_frame_search_every_frames, max_features, min_tracked_points,
 /// forward_backward_max_px; [depth] sampling ("plane" | "median" | "paper"), quad_scale,
@@ -65,8 +72,20 @@ struct ProcessTimings {
   double total_s = 0;
 };
 
+/// Where each subject value of a run came from: "command line", "subject.json", "config"
+/// or "default" (lengths: estimated from the data). In report.json as "subject_source".
+struct SubjectSources {
+  std::string side = "default";
+  std::string upperArm = "default";
+  std::string forearm = "default";
+  std::string height = "default";
+  std::string mass = "default";
+  std::string sex = "default";
+};
+
 struct ProcessResult {
   MarkerPipelineSettings markerSettings;  ///< as used (side from the subject)
+  SubjectSources subjectSources;
   MarkerStageSummary markers;
   TrajectoryResult trajectory;
   ProcessTimings timings;
