@@ -7,7 +7,7 @@
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
-#include <tuple>
+#include <optional>
 
 namespace armcap::hal {
 namespace {
@@ -138,26 +138,27 @@ Result<RecordingContents> openRecording(const std::string& directory) {
 
 std::vector<FramePair> associateFrames(const std::vector<double>& color_s,
                                        const std::vector<double>& depth_s, double maxPairGap_s) {
-  // Candidates: every pair strictly closer than the gap (associate.py uses "<"). A sliding
-  // window over the sorted depth list finds them without the N*M loop of associate.py.
-  std::vector<std::tuple<double, std::size_t, std::size_t>> candidates;
-  std::size_t first = 0;
-  for (std::size_t c = 0; c < color_s.size(); ++c) {
-    while (first < depth_s.size() && depth_s[first] <= color_s[c] - maxPairGap_s) ++first;
-    for (std::size_t d = first; d < depth_s.size() && depth_s[d] < color_s[c] + maxPairGap_s; ++d) {
-      const double gap = std::fabs(color_s[c] - depth_s[d]);
-      if (gap < maxPairGap_s) candidates.emplace_back(gap, c, d);
-    }
-  }
-  // Greedy by smallest difference, one-to-one; the tuple order breaks ties like Python's sort.
-  std::sort(candidates.begin(), candidates.end());
+  // recording.md: each colour frame gets the depth frame nearest in time, strictly closer
+  // than the gap (associate.py's "<"). Not associate.py's greedy one-to-one matching: there a
+  // colour frame whose nearest depth frame went to a closer colour frame lost its depth (or
+  // took a farther one) although a depth frame lay within the gap; after a dropped depth
+  // frame, both neighbouring colour frames now share the one depth frame left between them.
+  // Both lists increase, so the nearest depth frame only moves forward: one merge pass.
   std::vector<FramePair> pairs(color_s.size());
-  std::vector<bool> depthUsed(depth_s.size(), false);
-  for (std::size_t c = 0; c < color_s.size(); ++c) pairs[c].color = c;
-  for (const auto& [gap, c, d] : candidates) {
-    if (pairs[c].depth || depthUsed[d]) continue;
-    pairs[c].depth = d;
-    depthUsed[d] = true;
+  std::size_t next = 0;  // first depth frame later than the current colour frame
+  for (std::size_t c = 0; c < color_s.size(); ++c) {
+    pairs[c].color = c;
+    while (next < depth_s.size() && depth_s[next] <= color_s[c]) ++next;
+    // The candidates are the last depth frame at or before the colour frame and the first
+    // after it; a tie goes to the earlier one.
+    std::optional<std::size_t> nearest;
+    double nearestGap_s = maxPairGap_s;
+    if (next > 0 && color_s[c] - depth_s[next - 1] < nearestGap_s) {
+      nearest = next - 1;
+      nearestGap_s = color_s[c] - depth_s[next - 1];
+    }
+    if (next < depth_s.size() && depth_s[next] - color_s[c] < nearestGap_s) nearest = next;
+    pairs[c].depth = nearest;
   }
   return pairs;
 }

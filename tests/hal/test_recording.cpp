@@ -3,6 +3,8 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
+#include <optional>
 #include <random>
 #include <tuple>
 
@@ -245,20 +247,51 @@ std::vector<FramePair> associateLikeTum(const std::vector<double>& a, const std:
   return pairs;
 }
 
-TEST(Associate, GreedyOneToOneByNearestTime) {
-  // Two colour frames want depth 1.005; the nearer (1.000, 5 ms) wins it, the other (1.012)
-  // falls back to 1.025 (13 ms). Colour 2.0 has nothing within 20 ms: kept with no depth.
+// recording.md's rule in its own words, by brute force: the nearest depth frame strictly
+// within the gap (ties: the earlier one), for each colour frame on its own.
+std::vector<FramePair> nearestWithinGap(const std::vector<double>& color,
+                                        const std::vector<double>& depth, double maxGap) {
+  std::vector<FramePair> pairs(color.size());
+  for (std::size_t i = 0; i < color.size(); ++i) {
+    pairs[i].color = i;
+    double best = maxGap;
+    for (std::size_t j = 0; j < depth.size(); ++j)
+      if (std::fabs(color[i] - depth[j]) < best) {
+        best = std::fabs(color[i] - depth[j]);
+        pairs[i].depth = j;
+      }
+  }
+  return pairs;
+}
+
+TEST(Associate, EachColourFrameGetsItsNearestDepthFrameWithinTheGap) {
+  // Colour 1.012's nearest depth frame is 1.005 (7 ms), also colour 1.000's (5 ms): both get
+  // it (associate.py's greedy matching gave 1.012 the farther 1.025). Colour 2.0 has nothing
+  // within 20 ms: kept with no depth.
   const std::vector<double> color{1.000, 1.012, 2.000};
   const std::vector<double> depth{1.005, 1.025, 2.020, 2.5};
   std::vector<FramePair> pairs = associateFrames(color, depth, 0.02);
   ASSERT_EQ(pairs.size(), 3u);
   EXPECT_EQ(pairs[0].depth, std::optional<std::size_t>(0));
-  EXPECT_EQ(pairs[1].depth, std::optional<std::size_t>(1));
+  EXPECT_EQ(pairs[1].depth, std::optional<std::size_t>(0));
   EXPECT_FALSE(pairs[2].depth.has_value());  // 2.020 is 20 ms away: not < 0.02
   EXPECT_EQ(pairs[2].color, 2u);
+  EXPECT_EQ(associateLikeTum(color, depth, 0.02)[1].depth, std::optional<std::size_t>(1));
+
+  // The camera dropped the depth frame of colour 1.0333: the one left between the two colour
+  // frames (16.7 / 16.6 ms away) serves both; associate.py left colour 1.0 without depth.
+  const std::vector<double> droppedColor{1.0, 1.0333}, droppedDepth{1.0167};
+  pairs = associateFrames(droppedColor, droppedDepth, 0.02);
+  EXPECT_EQ(pairs[0].depth, std::optional<std::size_t>(0));
+  EXPECT_EQ(pairs[1].depth, std::optional<std::size_t>(0));
+  EXPECT_FALSE(associateLikeTum(droppedColor, droppedDepth, 0.02)[0].depth.has_value());
+
+  // Equally near depth frames (7.8125 ms each side, exact in binary): the earlier one.
+  pairs = associateFrames({1.0}, {0.9921875, 1.0078125}, 0.02);
+  EXPECT_EQ(pairs[0].depth, std::optional<std::size_t>(0));
 }
 
-TEST(Associate, MatchesAssociatePyOnJitteredKinectTimestamps) {
+TEST(Associate, AgreesWithAssociatePyWhereNoDepthFrameIsContested) {
   std::mt19937 rng(7);
   std::normal_distribution<double> jitter(0, 0.004);
   std::uniform_real_distribution<double> unit(0, 1);
@@ -276,19 +309,42 @@ TEST(Associate, MatchesAssociatePyOnJitteredKinectTimestamps) {
     depth.push_back(t);
   }
   const std::vector<FramePair> fast = associateFrames(color, depth, 0.02);
-  const std::vector<FramePair> reference = associateLikeTum(color, depth, 0.02);
-  ASSERT_EQ(fast.size(), reference.size());
-  std::size_t paired = 0;
+  const std::vector<FramePair> spec = nearestWithinGap(color, depth, 0.02);
+  const std::vector<FramePair> tum = associateLikeTum(color, depth, 0.02);
+  ASSERT_EQ(fast.size(), color.size());
+  ASSERT_EQ(tum.size(), color.size());
+  // A depth frame is contested when it lies within the gap of two or more colour frames.
+  std::vector<int> colourFramesNear(depth.size(), 0);
+  for (double c : color)
+    for (std::size_t j = 0; j < depth.size(); ++j)
+      if (std::fabs(c - depth[j]) < 0.02) ++colourFramesNear[j];
+  std::size_t paired = 0, uncontested = 0, differing = 0, pairedByTum = 0;
   for (std::size_t i = 0; i < fast.size(); ++i) {
-    EXPECT_EQ(fast[i].depth, reference[i].depth) << "colour frame " << i;
+    EXPECT_EQ(fast[i].depth, spec[i].depth) << "colour frame " << i;
     if (fast[i].depth) {
       ++paired;
       EXPECT_LT(std::fabs(color[i] - depth[*fast[i].depth]), 0.02);
     }
+    if (tum[i].depth) ++pairedByTum;
+    bool contested = false;
+    for (std::size_t j = 0; j < depth.size(); ++j)
+      contested = contested || (std::fabs(color[i] - depth[j]) < 0.02 && colourFramesNear[j] > 1);
+    if (!contested) {
+      ++uncontested;
+      EXPECT_EQ(fast[i].depth, tum[i].depth) << "uncontested colour frame " << i;
+    } else if (fast[i].depth != tum[i].depth) {
+      ++differing;
+    }
   }
-  // With an 11 ms offset, 4 ms jitter and 8% drops most frames pair, not all.
+  std::printf("%zu colour frames: %zu uncontested; %zu paired (associate.py %zu), %zu differ\n",
+              color.size(), uncontested, paired, pairedByTum, differing);
+  // With an 11 ms offset, 4 ms jitter and 8% drops most frames pair, not all; most depth
+  // frames are uncontested, and where one is, the nearest rule pairs more than the greedy.
   EXPECT_GT(paired, fast.size() * 7 / 10);
   EXPECT_LT(paired, fast.size());
+  EXPECT_GT(uncontested, fast.size() / 2);
+  EXPECT_GT(differing, 0u);
+  EXPECT_GT(paired, pairedByTum);
 }
 
 TEST(Associate, EmptyInputs) {

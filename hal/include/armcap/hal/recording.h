@@ -71,11 +71,13 @@ struct FramePair {
   std::optional<std::size_t> depth;  ///< index into the depth list; empty when unpaired
 };
 
-/// Pairs colour and depth timestamps like TUM's associate.py: every (colour, depth) pair
-/// closer than maxPairGap_s is a candidate; candidates are taken greedily by smallest
-/// difference (ties: earlier colour, then earlier depth), each frame used at most once.
-/// Returns one FramePair per colour frame, in colour order. Both inputs must be
-/// increasing. O((N + M) log(N + M)) for frames closer together than maxPairGap_s.
+/// Pairs colour and depth timestamps as recording.md says: each colour frame gets the depth
+/// frame nearest in time if it is strictly closer than maxPairGap_s (associate.py's test;
+/// ties: the earlier depth frame), else none. Unlike associate.py's greedy one-to-one
+/// matching, a depth frame may serve two colour frames (the camera dropped the other
+/// one's depth frame), and a colour frame never loses its nearest depth frame to a closer
+/// colour frame. Returns one FramePair per colour frame, in colour order. Both inputs must
+/// be increasing. O(N + M).
 std::vector<FramePair> associateFrames(const std::vector<double>& color_s,
                                        const std::vector<double>& depth_s,
                                        double maxPairGap_s = 0.02);
