@@ -129,7 +129,7 @@ int runIk(int argc, char** argv) {
       ->capture_default_str()
       ->check(CLI::PositiveNumber);
   app.add_flag("--no-torque-limit", noTorque, "do not enforce the torque limit (2b)");
-  app.add_flag("--quiet", quiet, "no progress and no summary");
+  app.add_flag("--quiet", quiet, "no progress on stderr, no summary on stdout");
   if (const int code = parseArguments(app, argc, argv); code >= 0) return code;
 
   daemon::MarkerTable table;

@@ -404,6 +404,7 @@ int runMarkers(int argc, char** argv) {
   std::string out, ids = "0,1,2";
   SheetOptions options;
   double dpi = 300;
+  bool quiet = false;
   app.add_option("--out", out, "FILE.svg | FILE.pdf (vector) | FILE.png (raster at --dpi)")
       ->required();
   app.add_option("--size-mm", options.markerSize_mm, "black square edge to edge, mm")
@@ -411,6 +412,7 @@ int runMarkers(int argc, char** argv) {
   app.add_option("--dictionary", options.dictionary, "ArUco dictionary")->capture_default_str();
   app.add_option("--ids", ids, "marker ids for shoulder,elbow,hand")->capture_default_str();
   app.add_option("--dpi", dpi, "resolution of a PNG sheet, dots per inch")->capture_default_str();
+  app.add_flag("--quiet", quiet, "no summary on stdout");
   if (const int code = parseArguments(app, argc, argv); code >= 0) return code;
 
   const std::optional<std::vector<int>> parsedIds = parseIds(ids);
@@ -434,6 +436,7 @@ int runMarkers(int argc, char** argv) {
   file.write(bytes.data(), static_cast<std::streamsize>(bytes.size()));
   file.close();
   if (!file) return fail("cannot write " + out);
+  if (quiet) return 0;
   const std::string resolution = ext == "png" ? ", " + format("%g", dpi) + " dpi" : "";
   std::printf("wrote %s: A4, %s ids %s at %g mm%s; print at 100%% and check the 100 mm bar\n",
               out.c_str(), options.dictionary.c_str(), ids.c_str(), options.markerSize_mm,

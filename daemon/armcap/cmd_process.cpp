@@ -51,7 +51,7 @@ int runProcess(int argc, char** argv) {
                  "for an .oni input: camera.json (recording.md) with the intrinsics and "
                  "body_from_camera the .oni cannot carry")
       ->check(CLI::ExistingFile);
-  app.add_flag("--quiet", quiet, "no progress on stderr");
+  app.add_flag("--quiet", quiet, "no progress on stderr, no summary on stdout");
   if (const int code = parseArguments(app, argc, argv); code >= 0) return code;
 
   daemon::ProcessSettings settings;
@@ -82,17 +82,19 @@ int runProcess(int argc, char** argv) {
           progress->update(100 * fraction, 100);
         });
     progress.reset();
+    // The summary is a result, so stdout (as ik and simulate do): stderr carries only
+    // progress, on a terminal, and errors (spec/cli.md).
     if (!quiet) {
       const daemon::MarkerStageSummary& m = result.markers;
-      std::fprintf(stderr, "%zu frames at %.1f Hz; ", m.frames, m.measuredRate_Hz());
+      std::printf("%zu frames at %.1f Hz; ", m.frames, m.measuredRate_Hz());
       for (int i = 0; i < algo::kMarkerCount; ++i) {
         const double n = m.frames > 0 ? double(m.frames) : 1.0;
-        std::fprintf(stderr, "%s %.0f%% found%s", algo::kMarkerNames[i],
-                     100 * (m.markers[i].detected + m.markers[i].tracked) / n,
-                     i + 1 < algo::kMarkerCount ? ", " : "");
+        std::printf("%s %.0f%% found%s", algo::kMarkerNames[i],
+                    100 * (m.markers[i].detected + m.markers[i].tracked) / n,
+                    i + 1 < algo::kMarkerCount ? ", " : "");
       }
-      std::fprintf(stderr, "; %.1f s (tracking %.2f ms/frame); wrote %s\n", result.timings.total_s,
-                   m.frames ? 1e3 * m.trackingTime_s / m.frames : 0.0, outDir.c_str());
+      std::printf("; %.1f s (tracking %.2f ms/frame); wrote %s\n", result.timings.total_s,
+                  m.frames ? 1e3 * m.trackingTime_s / m.frames : 0.0, outDir.c_str());
     }
   } catch (const daemon::ProcessError& e) {
     return fail(e.what());

@@ -94,7 +94,7 @@ int runSimulate(int argc, char** argv) {
   app.add_flag("--no-motion-blur", noMotionBlur, "no motion blur");
   app.add_flag("--no-exposure-drift", noExposureDrift, "constant exposure");
   app.add_flag("--no-timing-jitter", noTimingJitter, "exact 30 Hz, no dropped frames");
-  app.add_flag("--quiet", quiet, "no progress on stderr");
+  app.add_flag("--quiet", quiet, "no progress on stderr, no summary on stdout");
   if (const int code = parseArguments(app, argc, argv); code >= 0) return code;
 
   sim.side = side == "left" ? algo::Side::Left : algo::Side::Right;
@@ -180,6 +180,7 @@ int runSimulate(int argc, char** argv) {
   } catch (const std::exception& error) {
     return fail(error.what());
   }
+  if (quiet) return 0;
   const double elapsed_s =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - started).count();
   const size_t n = truth.time_s.size();

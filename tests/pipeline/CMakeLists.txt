@@ -7,3 +7,8 @@ armcap_test(test_marker_pipeline SOURCES test_marker_pipeline.cpp
 armcap_test(test_process_pipeline SOURCES test_process_accuracy.cpp
   LIBS nlohmann_json::nlohmann_json LABELS golden TIMEOUT 300)
 add_dependencies(test_process_pipeline armcap)
+
+# The armcap commands' output and exit-code contract, each run with stdout and stderr to files.
+armcap_test(test_cli_contract SOURCES test_cli_contract.cpp
+  LIBS nlohmann_json::nlohmann_json LABELS system TIMEOUT 300)
+add_dependencies(test_cli_contract armcap)
