@@ -2,6 +2,7 @@
 #include <armcap/daemon/formats.h>
 #include <armcap/daemon/trajectory_pipeline.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <filesystem>
@@ -43,8 +44,8 @@ void validate(const TrajectoryInput& in) {
 
 TrajectoryResult runTrajectoryStage(const TrajectoryInput& in, const TrajectorySettings& settings,
                                     const TrajectoryProgress& progress) {
-  validate(in);
   const Clock::time_point stageStart = Clock::now();
+  validate(in);
   TrajectoryResult r;
   r.settings = settings;
   r.subject = in.subject;
@@ -110,9 +111,19 @@ TrajectoryResult runTrajectoryStage(const TrajectoryInput& in, const TrajectoryS
     };
   r.ik = algo::solveIk(ikInput, r.settings.ik, ikProgress);
   r.timings.push_back({"ik", secondsSince(t0)});
-  r.timings.push_back({"total", secondsSince(stageStart)});
+  // The steps leave out validation and copies; report.json's total must still be the
+  // whole run's (totalTime_s), so the rest of the stage's wall time is kept beside them.
+  double listed_s = 0.0;
+  for (const StageTiming& t : r.timings) listed_s += t.duration_s;
+  r.unlistedTime_s = std::max(0.0, secondsSince(stageStart) - listed_s);
   if (progress) progress("done", 1.0);
   return r;
+}
+
+double totalTime_s(const TrajectoryResult& r) {
+  double total_s = r.unlistedTime_s;
+  for (const StageTiming& t : r.timings) total_s += t.duration_s;
+  return total_s;
 }
 
 std::vector<std::array<double, 4>> anglesDeg(const TrajectoryResult& r) {

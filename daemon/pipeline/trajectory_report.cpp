@@ -194,6 +194,7 @@ std::string trajectoryReportJson(const TrajectoryResult& r) {
 
   json timings = json::object();
   for (const StageTiming& t : r.timings) timings[t.stage] = t.duration_s;
+  timings["total"] = totalTime_s(r);  // the whole run's, not the last step's
 
   json report = {
       {"armcap_version", kVersion},

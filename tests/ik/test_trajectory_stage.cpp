@@ -5,9 +5,14 @@
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
 
+#include <algorithm>
+#include <chrono>
+#include <cmath>
 #include <cstdio>
 #include <filesystem>
 #include <random>
+#include <tuple>
+#include <utility>
 
 #include <unistd.h>
 
@@ -117,6 +122,40 @@ TEST(TrajectoryStage, WritesFilesThatTheReadersAccept) {
   EXPECT_EQ(trc.frameCount(), r.grid.count);
   EXPECT_TRUE(fs::exists(dir / "report.json"));
   fs::remove_all(dir);
+}
+
+TEST(TrajectoryStage, ReportTotalIsTheWholeRunsWithEveryStepListed) {
+  // report.json's timings_s.total was the trajectory stage's own (0.169 s beside a 25.9 s
+  // decode): it is the whole run's, every step listed plus what no step covers.
+  std::vector<double> truthTime;
+  std::vector<algo::JointAngles> truth;
+  const daemon::TrajectoryInput in = kinectLikeInput(truthTime, truth);
+  const auto before = std::chrono::steady_clock::now();
+  daemon::TrajectoryResult r = daemon::runTrajectoryStage(in);
+  const double wall_s =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - before).count();
+  auto stepsAndTotal = [](const daemon::TrajectoryResult& result) {
+    const nlohmann::json report = nlohmann::json::parse(daemon::trajectoryReportJson(result));
+    double sum_s = 0.0;
+    for (const auto& [stage, seconds] : report["timings_s"].items())
+      if (stage != "total") sum_s += seconds.get<double>();
+    return std::pair<double, double>{sum_s, report["timings_s"]["total"].get<double>()};
+  };
+  // The file sums the steps in another order than the stage: 1e-12 s of round-off allowed.
+  auto [steps_s, total_s] = stepsAndTotal(r);
+  EXPECT_GT(steps_s, 0.0);
+  EXPECT_GE(total_s, steps_s - 1e-12);
+  EXPECT_LE(total_s, wall_s);  // measured inside the call
+  EXPECT_DOUBLE_EQ(total_s, daemon::totalTime_s(r));
+
+  // `armcap process` lists its own steps before the stage's: the total covers them.
+  const double stageTotal_s = total_s;
+  r.timings.insert(r.timings.begin(),
+                   {{"decode", 25.9}, {"tracking", 3.1}, {"depth_lifting", 1.2}});
+  std::tie(steps_s, total_s) = stepsAndTotal(r);
+  EXPECT_GE(total_s, steps_s - 1e-12);
+  EXPECT_GE(total_s, 25.9 + 3.1 + 1.2);
+  EXPECT_NEAR(total_s, stageTotal_s + 25.9 + 3.1 + 1.2, 1e-9);
 }
 
 TEST(TrajectoryStage, BadInputIsOneClearError) {

@@ -81,8 +81,18 @@ struct TrajectoryResult {
   std::array<algo::FilterReport, 3> filter;
   algo::SegmentLengths lengths;
   algo::IkResult ik;
-  std::vector<StageTiming> timings;  ///< per stage; callers may append their own
+  /// The steps of the run, in order, none overlapping: the stage's (resample, gap_fill,
+  /// filter, segment_lengths, ik) and those callers add around it (`armcap process`: decode,
+  /// tracking, depth_lifting).
+  std::vector<StageTiming> timings;
+  /// Wall time of the run that no step in `timings` covers (the stage's validation and
+  /// copies; callers add their own), seconds, so that totalTime_s() is the whole run's.
+  double unlistedTime_s = 0.0;
 };
+
+/// The run's wall time: every step listed plus unlistedTime_s, seconds (report.json's
+/// timings_s.total).
+double totalTime_s(const TrajectoryResult& result);
 
 /// Progress: stage name and fraction of the whole stage done, in [0, 1].
 using TrajectoryProgress = std::function<void(const std::string& stage, double fraction)>;
