@@ -24,6 +24,7 @@ CameraSettings cameraSettingsFrom(const CameraConfig& c) {
   s.sim.loop = true;  // a session may outlast one protocol pass
   s.sim.controlFifo = c.control;
   s.replay.path = c.path;
+  s.replay.loop = c.loop;
   s.openni2.uri = c.device;
   if (c.backend == "freenect" && !c.device.empty())
     s.freenect.deviceIndex = std::stoi(c.device);  // loadConfig checked: 1-3 digits

@@ -76,6 +76,10 @@ hal::Result<std::unique_ptr<hal::Camera>> makeCamera(const CameraSettings& setti
   // An .oni path is a recording too, but OpenNI2's: the openni2 backend plays it
   // (`armcap process FILE.oni`, or [camera] backend = "replay", path = "FILE.oni").
   if (name == "replay" && isOniPath(settings.replay.path)) {
+    if (settings.replay.loop)
+      return hal::Status{ErrorCode::InvalidArgument,
+                         "camera 'replay': loop needs a recording directory; " +
+                             settings.replay.path + " is an .oni file, which plays once"};
 #if ARMCAP_HAVE_OPENNI2
     hal::CameraOpenNI2Config config;
     config.uri = settings.replay.path;
@@ -94,6 +98,7 @@ hal::Result<std::unique_ptr<hal::Camera>> makeCamera(const CameraSettings& setti
     hal::ReplayOptions options;
     options.directory = settings.replay.path;
     options.realTime = settings.realtime;
+    options.loop = settings.replay.loop;
     return std::unique_ptr<hal::Camera>(std::make_unique<hal::CameraReplay>(std::move(options)));
   }
   for (const CameraBackendEntry& entry : cameraBackends()) {

@@ -202,3 +202,21 @@ TEST(ArmcapdStartup, CameraDeviceReachesTheBackendItNames) {
   const DaemonConfig openni2 = parseConfig("[camera]\ndevice = \"1d27/0601@2/5\"\n", "o.toml");
   EXPECT_EQ(cameraSettingsFrom(openni2.camera).openni2.uri, "1d27/0601@2/5");
 }
+
+// [camera] loop was parsed and never used (review): it reaches the replay camera, and an
+// .oni file, which OpenNI2 cannot rewind, is refused with that reason rather than ignored.
+TEST(ArmcapdStartup, ReplayLoopReachesTheCamera) {
+  const DaemonConfig looping =
+      parseConfig("[camera]\nbackend = \"replay\"\npath = \"/rec\"\nloop = true\n", "r.toml");
+  EXPECT_TRUE(cameraSettingsFrom(looping.camera).replay.loop);
+  const DaemonConfig once =
+      parseConfig("[camera]\nbackend = \"replay\"\npath = \"/rec\"\n", "r.toml");
+  EXPECT_FALSE(cameraSettingsFrom(once.camera).replay.loop);
+  const DaemonConfig oni =
+      parseConfig("[camera]\nbackend = \"replay\"\npath = \"/rec/s.oni\"\nloop = true\n", "r.toml");
+  const auto made = makeCamera(cameraSettingsFrom(oni.camera));
+  ASSERT_FALSE(made);
+  EXPECT_EQ(made.status().message(),
+            "camera 'replay': loop needs a recording directory; /rec/s.oni is an .oni file, "
+            "which plays once");
+}

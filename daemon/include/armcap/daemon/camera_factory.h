@@ -27,7 +27,8 @@ struct SimCameraSettings {
 
 /// A recording on disk (spec/recording.md), played back; an .oni file goes to openni2.
 struct ReplayCameraSettings {
-  std::string path;  ///< the recording directory, or an OpenNI2 .oni file
+  std::string path;   ///< the recording directory, or an OpenNI2 .oni file
+  bool loop = false;  ///< a directory: start again at the end (hal::ReplayOptions::loop)
 };
 
 /// A PrimeSense-class device or an .oni file through OpenNI2.
