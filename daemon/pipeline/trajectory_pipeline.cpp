@@ -6,6 +6,7 @@
 #include <chrono>
 #include <cmath>
 #include <filesystem>
+#include <limits>
 #include <stdexcept>
 #include <string>
 
@@ -38,6 +39,56 @@ void validate(const TrajectoryInput& in) {
                                   std::to_string(i) + " (" + std::to_string(in.time_s[i]) +
                                   " s after " + std::to_string(in.time_s[i - 1]) + " s)");
   }
+}
+
+// The shoulder marker the IK measures every other marker from, per grid sample: the
+// conditioned marker where it is known, linear in time between the nearest known samples
+// across a gap and held before the first / after the last one (algo/ik/ik_problem.cpp bridges
+// it so); missing everywhere only when it is never known.
+std::vector<algo::Vec3> shoulderAsTheIkBridgesIt(const TrajectoryResult& r) {
+  const std::vector<double> times = r.grid.times_s();
+  std::vector<double> knownTimes;
+  std::vector<algo::Vec3> known;
+  for (std::size_t i = 0; i < times.size(); ++i)
+    if (!algo::isMissing(r.shoulder_m[i])) {
+      knownTimes.push_back(times[i]);
+      known.push_back(r.shoulder_m[i]);
+    }
+  if (known.empty()) return std::vector<algo::Vec3>(times.size(), algo::kMissingVec3);
+  // Any interval between known samples is bridged, however long: resample's gap limit is
+  // the gap filler's, not the IK's.
+  algo::ResampleParams anyInterval;
+  anyInterval.maxInterval_periods = std::numeric_limits<double>::infinity();
+  std::vector<algo::Vec3> bridged = algo::resample(knownTimes, known, r.grid, anyInterval);
+  for (std::size_t i = 0; i < times.size() && times[i] < knownTimes.front(); ++i)
+    bridged[i] = known.front();
+  for (std::size_t i = times.size(); i-- > 0 && times[i] > knownTimes.back();)
+    bridged[i] = known.back();
+  return bridged;
+}
+
+// markers.trc (cli.md: "the three markers in the body frame, mm"): the body frame B of
+// kinematics.md has its origin at the shoulder marker Mk3, so each sample's markers are
+// relative to the shoulder at that sample, the very shoulder the IK used (bridged over its
+// gaps), and `armcap ik --trc markers.trc` on this file poses the IK the same problem.
+// The shoulder's own columns are then 0 where the marker was known and empty where it was
+// bridged (re-read, the IK bridges those with 0 again); a sample with no shoulder at all
+// (never known) has every marker empty, as nothing is known relative to it.
+MarkerTable markersInBodyFrame(const TrajectoryResult& r) {
+  MarkerTable table;
+  table.dataRate_Hz = r.grid.rate_Hz;
+  table.names = {"shoulder", "elbow", "hand"};
+  table.time_s = r.grid.times_s();
+  const std::vector<algo::Vec3> origin = shoulderAsTheIkBridgesIt(r);
+  const std::vector<algo::Vec3>* markers[3] = {&r.shoulder_m, &r.elbow_m, &r.hand_m};
+  table.positions_m.assign(3, std::vector<algo::Vec3>(table.time_s.size(), algo::kMissingVec3));
+  for (int m = 0; m < 3; ++m)
+    for (std::size_t i = 0; i < table.time_s.size(); ++i) {
+      const algo::Vec3& p = (*markers[m])[i];
+      if (algo::isMissing(p) || algo::isMissing(origin[i])) continue;
+      table.positions_m[m][i] = {p.x - origin[i].x, p.y - origin[i].y, p.z - origin[i].z};
+    }
+  return table;
 }
 
 }  // namespace
@@ -147,14 +198,7 @@ void writeTrajectoryOutputs(const TrajectoryResult& r, const std::string& direct
   AngleTable angles;
   angles.time_s = r.grid.times_s();
   angles.angles_deg = anglesDeg(r);
-  if (outputs.markersTrc) {
-    MarkerTable markers;
-    markers.dataRate_Hz = r.grid.rate_Hz;
-    markers.names = {"shoulder", "elbow", "hand"};
-    markers.time_s = angles.time_s;
-    markers.positions_m = {r.shoulder_m, r.elbow_m, r.hand_m};
-    writeTrc((dir / "markers.trc").string(), markers);
-  }
+  if (outputs.markersTrc) writeTrc((dir / "markers.trc").string(), markersInBodyFrame(r));
   if (outputs.anglesCsv) writeAnglesCsv((dir / "angles.csv").string(), angles);
   if (outputs.anglesMot) writeAnglesMot((dir / "angles.mot").string(), angles, r.subject.side);
   if (outputs.reportJson) writeTrajectoryReport(r, (dir / "report.json").string());

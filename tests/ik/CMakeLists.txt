@@ -9,3 +9,7 @@ armcap_test(test_trajectory_stage SOURCES test_trajectory_stage.cpp
 armcap_test(test_cmd_ik SOURCES test_cmd_ik.cpp
             LIBS daemon_formats algo_model nlohmann_json::nlohmann_json LABELS system TIMEOUT 120)
 add_dependencies(test_cmd_ik armcap)
+# armcap ik on armcap process's own markers.trc gives its angles; report.json's total.
+add_test(NAME markers_trc_roundtrip
+         COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/markers_trc_roundtrip.sh $<TARGET_FILE:armcap>)
+set_tests_properties(markers_trc_roundtrip PROPERTIES LABELS golden TIMEOUT 300)

@@ -124,6 +124,156 @@ TEST(TrajectoryStage, WritesFilesThatTheReadersAccept) {
   fs::remove_all(dir);
 }
 
+// kinectLikeInput with a trunk that sways (the whole arm moves with the shoulder, ±3 cm)
+// and a shoulder marker hidden for 25 samples: too long for the gap filler, so the IK bridges
+// it, which is what markers.trc's origin has to follow.
+daemon::TrajectoryInput swayingShoulderInput() {
+  std::vector<double> truthTime;
+  std::vector<algo::JointAngles> truth;
+  daemon::TrajectoryInput in = kinectLikeInput(truthTime, truth);
+  for (std::size_t i = 0; i < in.time_s.size(); ++i) {
+    const double t = in.time_s[i] - in.time_s.front();
+    const algo::Vec3 sway{0.03 * std::sin(0.7 * t), 0.01 * std::sin(0.4 * t),
+                          0.03 * std::cos(0.5 * t)};
+    for (std::vector<algo::Vec3>* m : {&in.shoulder_m, &in.elbow_m, &in.hand_m}) {
+      algo::Vec3& p = (*m)[i];
+      p = {p.x + sway.x, p.y + sway.y, p.z + sway.z};
+    }
+  }
+  for (int i = 450; i < 475; ++i) in.shoulder_m[i] = algo::kMissingVec3;
+  return in;
+}
+
+// What `armcap ik --trc markers.trc --shoulder shoulder --elbow elbow --hand hand` feeds the
+// stage (cmd_ik.cpp): the file's times and its three named series.
+daemon::TrajectoryInput inputFromTrc(const daemon::MarkerTable& trc) {
+  daemon::TrajectoryInput in;
+  in.time_s = trc.time_s;
+  in.shoulder_m = trc.positions_m[trc.indexOf("shoulder")];
+  in.elbow_m = trc.positions_m[trc.indexOf("elbow")];
+  in.hand_m = trc.positions_m[trc.indexOf("hand")];
+  in.source = "markers.trc";
+  return in;
+}
+
+double norm(const algo::Vec3& a, const algo::Vec3& b) {
+  return std::sqrt((a.x - b.x) * (a.x - b.x) + (a.y - b.y) * (a.y - b.y) +
+                   (a.z - b.z) * (a.z - b.z));
+}
+
+TEST(TrajectoryStage, MarkersTrcIsInTheBodyFrameWithTheShoulderTheIkUsedAtTheOrigin) {
+  // cli.md: markers.trc holds the markers in the body frame, whose origin is the shoulder
+  // marker (kinematics.md). It held B's axes with the camera's origin (the shoulder at
+  // about (-150.6, 509.2, -1500.8) mm in every row).
+  const daemon::TrajectoryResult r = daemon::runTrajectoryStage(swayingShoulderInput());
+  ASSERT_GE(r.ik.report.shoulderBridgedSamples, 20u);
+  const fs::path dir = fs::temp_directory_path() / ("armcap_stage_b_" + std::to_string(getpid()));
+  daemon::writeTrajectoryOutputs(r, dir.string());
+  const daemon::MarkerTable trc = daemon::readTrc((dir / "markers.trc").string());
+  fs::remove_all(dir);
+  ASSERT_EQ(trc.frameCount(), r.grid.count);
+  const auto& shoulder = trc.positions_m[trc.indexOf("shoulder")];
+  const auto& elbow = trc.positions_m[trc.indexOf("elbow")];
+  const auto& hand = trc.positions_m[trc.indexOf("hand")];
+  std::size_t known = 0, bridged = 0, bridgedChecked = 0, checked = 0;
+  for (std::size_t i = 0; i < r.grid.count; ++i) {
+    if (algo::isMissing(r.shoulder_m[i])) {
+      ++bridged;
+      EXPECT_TRUE(algo::isMissing(shoulder[i])) << "bridged shoulder written at sample " << i;
+    } else {
+      ++known;
+      ASSERT_FALSE(algo::isMissing(shoulder[i])) << i;
+      EXPECT_EQ(norm(shoulder[i], {0, 0, 0}), 0.0) << "shoulder not at the origin, sample " << i;
+    }
+    // The IK's residual |Mk1 − P4| is measured from its own shoulder (P4 is relative to it):
+    // the file's markers give the same residual only if their origin is that shoulder. The
+    // file rounds to 0.1 µm.
+    const algo::IkSample& s = r.ik.samples[i];
+    if (!algo::isMissing(elbow[i]) && std::isfinite(s.elbowResidual_m)) {
+      EXPECT_NEAR(norm(elbow[i], s.model_m.elbow), s.elbowResidual_m, 1e-6) << "sample " << i;
+      ++checked;
+      if (algo::isMissing(r.shoulder_m[i])) ++bridgedChecked;
+    }
+    if (!algo::isMissing(hand[i]) && std::isfinite(s.handResidual_m))
+      EXPECT_NEAR(norm(hand[i], s.model_m.hand), s.handResidual_m, 1e-6) << "sample " << i;
+  }
+  EXPECT_GT(known, r.grid.count * 9 / 10);
+  EXPECT_EQ(bridged, r.ik.report.shoulderBridgedSamples);
+  EXPECT_GE(bridgedChecked, 20u);
+  EXPECT_GT(checked, r.grid.count * 8 / 10);
+}
+
+TEST(TrajectoryStage, MarkersTrcWithNoShoulderAtASampleHasEveryMarkerEmptyThere) {
+  // With no shoulder known anywhere on the grid the IK has no origin at any sample; nothing
+  // relative to it can be written. (The stage refuses such input; the result is built here.)
+  daemon::TrajectoryResult r = daemon::runTrajectoryStage(swayingShoulderInput());
+  for (algo::Vec3& p : r.shoulder_m) p = algo::kMissingVec3;
+  const fs::path dir = fs::temp_directory_path() / ("armcap_stage_n_" + std::to_string(getpid()));
+  daemon::TrajectoryOutputs only;
+  only.anglesCsv = only.anglesMot = only.reportJson = false;
+  daemon::writeTrajectoryOutputs(r, dir.string(), only);
+  const daemon::MarkerTable trc = daemon::readTrc((dir / "markers.trc").string());
+  fs::remove_all(dir);
+  ASSERT_EQ(trc.frameCount(), r.grid.count);
+  for (const auto& series : trc.positions_m)
+    for (const algo::Vec3& p : series) EXPECT_TRUE(algo::isMissing(p));
+}
+
+TEST(TrajectoryStage, IkOnItsOwnMarkersTrcGivesTheSameAngles) {
+  // `armcap ik --trc markers.trc` on armcap's own output: the same problem again, with the
+  // shoulder bridged the same way. The re-read markers go through the signal chain a second
+  // time (a second 6 Hz zero-phase low-pass): tolerance that of oni_process_test.sh, per
+  // joint RMS <= 0.2 deg and max <= 1 deg (measured: RMS <= 0.15, max <= 0.65 deg). Without
+  // the second low-pass the two differ by the file's rounding and the IK's convergence only
+  // (measured: RMS <= 0.001, max <= 0.012 deg).
+  daemon::TrajectoryInput in = swayingShoulderInput();
+  in.subject.upperArm_m = 0.31;  // lengths fixed: the re-read would estimate them again
+  in.subject.forearm_m = 0.36;
+  const daemon::TrajectoryResult first = daemon::runTrajectoryStage(in);
+  const fs::path dir = fs::temp_directory_path() / ("armcap_stage_r_" + std::to_string(getpid()));
+  daemon::writeTrajectoryOutputs(first, dir.string());
+  const daemon::MarkerTable trc = daemon::readTrc((dir / "markers.trc").string());
+  fs::remove_all(dir);
+  daemon::TrajectoryInput again = inputFromTrc(trc);
+  again.subject = in.subject;
+  daemon::TrajectorySettings noFilter;
+  noFilter.signal.filterEnabled = false;
+  struct Case {
+    const char* name;
+    daemon::TrajectorySettings settings;
+    double maxDiff_deg, rmsDiff_deg;
+  };
+  for (const Case& c :
+       {Case{"default", {}, 1.0, 0.2}, Case{"--no-filter", noFilter, 0.05, 0.005}}) {
+    const daemon::TrajectoryResult second = daemon::runTrajectoryStage(again, c.settings);
+    ASSERT_EQ(second.grid.count, first.grid.count);
+    EXPECT_NEAR(second.grid.start_s, first.grid.start_s, 1e-6);
+    EXPECT_EQ(second.ik.report.shoulderBridgedSamples, first.ik.report.shoulderBridgedSamples);
+    const auto a = daemon::anglesDeg(first), b = daemon::anglesDeg(second);
+    std::array<double, 4> maxDiff{}, sumSq{};
+    std::size_t both = 0;
+    for (std::size_t i = 0; i < a.size(); ++i) {
+      EXPECT_EQ(std::isfinite(a[i][0]), std::isfinite(b[i][0])) << "sample " << i;
+      if (!std::isfinite(a[i][0]) || !std::isfinite(b[i][0])) continue;
+      ++both;
+      for (int j = 0; j < 4; ++j) {
+        maxDiff[j] = std::max(maxDiff[j], std::fabs(a[i][j] - b[i][j]));
+        sumSq[j] += (a[i][j] - b[i][j]) * (a[i][j] - b[i][j]);
+      }
+    }
+    std::printf(
+        "ik on its own markers.trc (%s): max |diff| %.4f %.4f %.4f %.4f deg, RMS %.4f "
+        "%.4f %.4f %.4f deg over %zu samples\n",
+        c.name, maxDiff[0], maxDiff[1], maxDiff[2], maxDiff[3], std::sqrt(sumSq[0] / both),
+        std::sqrt(sumSq[1] / both), std::sqrt(sumSq[2] / both), std::sqrt(sumSq[3] / both), both);
+    EXPECT_GT(both, a.size() * 9 / 10);
+    for (int j = 0; j < 4; ++j) {
+      EXPECT_LE(maxDiff[j], c.maxDiff_deg) << c.name << " joint " << j;
+      EXPECT_LE(std::sqrt(sumSq[j] / both), c.rmsDiff_deg) << c.name << " joint " << j;
+    }
+  }
+}
+
 TEST(TrajectoryStage, ReportTotalIsTheWholeRunsWithEveryStepListed) {
   // report.json's timings_s.total was the trajectory stage's own (0.169 s beside a 25.9 s
   // decode): it is the whole run's, every step listed plus what no step covers.

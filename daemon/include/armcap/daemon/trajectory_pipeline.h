@@ -105,7 +105,7 @@ TrajectoryResult runTrajectoryStage(const TrajectoryInput& input,
 
 /// Which files writeTrajectoryOutputs writes into the output directory.
 struct TrajectoryOutputs {
-  bool markersTrc = true;  ///< markers.trc (conditioned markers, mm)
+  bool markersTrc = true;  ///< markers.trc (conditioned markers, mm, B: shoulder at the origin)
   bool anglesCsv = true;   ///< angles.csv
   bool anglesMot = true;   ///< angles.mot
   bool reportJson = true;  ///< report.json
