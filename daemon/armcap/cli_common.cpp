@@ -3,6 +3,9 @@
 
 #include <CLI/CLI.hpp>
 
+#include <filesystem>
+#include <system_error>
+
 #include <time.h>
 #include <unistd.h>
 
@@ -24,8 +27,36 @@ int parseArguments(CLI::App& app, int argc, char** argv) {
   return -1;
 }
 
+const CLI::Validator& existingInput() {
+  static const CLI::Validator check(
+      [](std::string& path) -> std::string {
+        // An error other than "not found" (a folder on the way not searchable) is left to
+        // the reader, which says what it could not read (bad input).
+        std::error_code error;
+        if (std::filesystem::exists(path, error) || error) return "";
+        return path + ": no such file or folder";
+      },
+      "PATH");
+  return check;
+}
+
 int fail(const std::string& message) {
-  std::fprintf(stderr, "error: %s\n", message.c_str());
+  // One line whatever the message carries (OpenNI2's extended error comes with tabs and
+  // newlines): each run of them, with the spaces around it, becomes one space, none at the
+  // ends; other spaces (a path's) stay as they are.
+  std::string line;
+  bool broken = false;
+  for (const char c : message) {
+    if (c == '\n' || c == '\r' || c == '\t') {
+      while (!line.empty() && line.back() == ' ') line.pop_back();
+      broken = true;
+    } else if (!(broken && c == ' ')) {
+      if (broken && !line.empty()) line += ' ';
+      broken = false;
+      line += c;
+    }
+  }
+  std::fprintf(stderr, "error: %s\n", line.c_str());
   return 1;
 }
 

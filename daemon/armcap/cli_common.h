@@ -6,7 +6,8 @@
 
 namespace CLI {
 class App;
-}
+class Validator;
+}  // namespace CLI
 
 namespace armcap::cli {
 
@@ -14,7 +15,14 @@ namespace armcap::cli {
 /// to return at once (0 after --help, 2 after one clear line on stderr for a bad argument).
 int parseArguments(CLI::App& app, int argc, char** argv);
 
-/// Prints "error: <message>" as one line on stderr and returns exit code 1.
+/// Check for an option naming an input file or folder: one that does not exist is a bad
+/// argument (exit 2, "OPTION: PATH: no such file or folder"). Existing but unreadable or
+/// malformed is the command's to find: bad input, exit 1 (README "exit 1 for bad input, 2
+/// for bad arguments"). Only existence, so that every command says it the same way.
+const CLI::Validator& existingInput();
+
+/// Prints "error: <message>" as one line on stderr (newlines and tabs in the message become
+/// single spaces) and returns exit code 1.
 int fail(const std::string& message);
 
 /// Progress on stderr: a self-overwriting line on a terminal, nothing otherwise or when

@@ -1,5 +1,6 @@
 // armcap cameras: the installer's check. Lists the depth cameras the box sees through every
 // camera backend built in, opens each briefly, and shows its frame rate and depth validity.
+#include <armcap/daemon/camera_factory.h>
 #include <armcap/hal/camera.h>
 #if ARMCAP_HAVE_OPENNI2
 #include <armcap/hal/camera_openni2.h>
@@ -182,8 +183,18 @@ int runCameras(int argc, char** argv) {
       ->check(CLI::Range(0.1, 60.0))
       ->capture_default_str();
   app.add_flag("--list", options.listOnly, "only list the cameras, open nothing");
+  // A device URI is no path; an .oni recording is, and one that does not exist is a bad
+  // argument like any other missing input.
+  const CLI::Validator oniExists(
+      [](std::string& uri) {
+        if (!daemon::isOniPath(uri)) return std::string();
+        std::string path = uri.rfind("file://", 0) == 0 ? uri.substr(7) : uri;
+        return existingInput()(path);
+      },
+      "URI");
   app.add_option("--uri", options.uri,
-                 "check only this OpenNI2 device URI or .oni recording (e.g. session.oni)");
+                 "check only this OpenNI2 device URI or .oni recording (e.g. session.oni)")
+      ->check(oniExists);
   app.add_option("--record-oni", options.recordOni,
                  "record what the first OpenNI2 camera streams during the check into this .oni "
                  "file (attach it to a bug report; armcap process replays it)");

@@ -75,9 +75,12 @@ int runEval(int argc, char** argv) {
   std::string truthPath, estimatePath;
   bool json = false;
   algo::EvalParams params;
-  app.add_option("--truth", truthPath, "reference angles (angles.csv layout or .mot)")->required();
+  app.add_option("--truth", truthPath, "reference angles (angles.csv layout or .mot)")
+      ->required()
+      ->check(existingInput());
   app.add_option("--estimate", estimatePath, "estimated angles (angles.csv layout or .mot)")
-      ->required();
+      ->required()
+      ->check(existingInput());
   app.add_flag("--json", json, "print the result as JSON instead of a table");
   app.add_option("--max-gap", params.maxEstimateGap_s,
                  "longest estimate interval bridged by interpolation, seconds")

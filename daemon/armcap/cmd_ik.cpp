@@ -85,7 +85,7 @@ int runIk(int argc, char** argv) {
 
   app.add_option("--trc", trcPath, "marker file: OpenSim .trc (a Vicon Nexus .csv also works)")
       ->required()
-      ->check(CLI::ExistingFile);
+      ->check(existingInput());
   app.add_option("--shoulder", shoulderName, "shoulder marker name (A+B: midpoint)")->required();
   app.add_option("--elbow", elbowName, "elbow marker name (A+B: midpoint)")->required();
   app.add_option("--hand", handName, "hand marker name (A+B: midpoint)")->required();

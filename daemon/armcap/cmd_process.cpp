@@ -27,7 +27,8 @@ int runProcess(int argc, char** argv) {
   bool quiet = false;
   app.add_option("INPUT", input,
                  "recording directory (rgb.txt, depth.txt, camera.json) or OpenNI2 .oni file")
-      ->required();
+      ->required()
+      ->check(existingInput());
   app.add_option("--out", outDir, "output directory (created if needed)")->required();
   app.add_option("--side", side, "arm that moves (overrides subject.json)")
       ->check(CLI::IsMember({"left", "right"}));
@@ -42,7 +43,8 @@ int runProcess(int argc, char** argv) {
   app.add_option("--sex", sex, "anthropometric tables")->check(CLI::IsMember({"male", "female"}));
   app.add_option("--config", configPath,
                  "TOML settings: [pipeline] [markers] [tracker] [depth], and [subject] for what "
-                 "the recording's subject.json does not say (armcapd.toml works as is)");
+                 "the recording's subject.json does not say (armcapd.toml works as is)")
+      ->check(existingInput());
   app.add_option("--depth-sampling", depthSampling,
                  "marker depth: plane (robust plane over the quad), median, or paper (centre "
                  "pixel, 3x3 mean when missing)")
@@ -50,7 +52,7 @@ int runProcess(int argc, char** argv) {
   app.add_option("--camera-json", cameraJson,
                  "for an .oni input: camera.json (recording.md) with the intrinsics and "
                  "body_from_camera the .oni cannot carry")
-      ->check(CLI::ExistingFile);
+      ->check(existingInput());
   app.add_flag("--quiet", quiet, "no progress on stderr, no summary on stdout");
   if (const int code = parseArguments(app, argc, argv); code >= 0) return code;
 

@@ -1,9 +1,12 @@
 // The armcap commands' output and exit contract (spec/cli.md, README "The armcap command"),
 // each command run with stdout and stderr into files, as a script or CI runs them:
 // - stderr not a terminal: no progress and no summary on it, only errors;
-// - --quiet: stdout holds the requested output only (eval's table), nothing else.
+// - --quiet: stdout holds the requested output only (eval's table), nothing else;
+// - a named input file or folder that does not exist is a bad argument: exit 2, one line
+//   naming it; one that exists but cannot be read or parsed is bad input: exit 1.
 // Review findings (2026-12-12): process wrote its summary to a redirected stderr, simulate
-// --quiet printed two lines.
+// --quiet printed two lines, and a missing file gave 2 in ik and process --camera-json but 1
+// in eval and process INPUT.
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
 
@@ -104,6 +107,54 @@ TEST_F(CliContract, WithStderrNotATerminalSummariesGoToStdoutAndStderrStaysEmpty
   EXPECT_EQ(r.err, "");
   EXPECT_EQ(lines(r.out), 1u) << r.out;
   EXPECT_TRUE(startsWith(r.out, "wrote ")) << r.out;
+}
+
+TEST_F(CliContract, AMissingNamedFileOrFolderIsABadArgumentNamingIt) {
+  const std::string missing = (work_ / "does-not-exist").string();
+  const std::string cases[] = {
+      "process " + missing + " --out " + out_,
+      "process " + missing + ".oni --out " + out_,
+      "process " + rec_ + " --out " + out_ + " --config " + missing,
+      "process " + rec_ + " --out " + out_ + " --camera-json " + missing,
+      "ik --trc " + missing + " --shoulder a --elbow b --hand c --out " + out_,
+      "eval --truth " + missing + " --estimate " + out_ + "/angles.csv",
+      "eval --truth " + rec_ + "/truth.csv --estimate " + missing,
+      "cameras --uri " + missing + ".oni",
+  };
+  for (const std::string& args : cases) {
+    const CommandRun r = run(args);
+    EXPECT_EQ(r.exitCode, 2) << args << ": " << r.err;
+    EXPECT_EQ(lines(r.err), 1u) << args << ": " << r.err;
+    EXPECT_NE(r.err.find(missing), std::string::npos) << args << ": " << r.err;
+    EXPECT_NE(r.err.find("no such"), std::string::npos) << args << ": " << r.err;
+    EXPECT_EQ(r.out, "") << args;
+  }
+  // simulate and markers read no input (simulate creates its --out folder; markers --out in
+  // a missing folder is a file it cannot write: exit 1, tests/hal/test_markers.cpp).
+}
+
+TEST_F(CliContract, AnExistingFileThatCannotBeReadIsBadInput) {
+  const std::string notToml = (work_ / "not.toml").string();
+  std::ofstream(notToml) << "this is [not toml\n";
+  const std::string notTrc = (work_ / "not.trc").string();
+  std::ofstream(notTrc) << "PathFileType\t4\t(X/Y/Z)\tnot.trc\nnonsense\n";
+  const std::string notOni = (work_ / "not.oni").string();
+  std::ofstream(notOni) << "not an OpenNI2 recording\n";
+  const std::string cases[] = {
+      "process " + notToml + " --out " + out_,  // neither a recording folder nor an .oni
+      "process " + notOni + " --out " + out_,
+      "process " + rec_ + " --out " + out_ + " --config " + notToml,
+      "ik --trc " + notTrc + " --shoulder a --elbow b --hand c --out " + out_,
+      "eval --truth " + rec_ + " --estimate " + out_ + "/angles.csv",  // a folder, not a file
+      "eval --truth " + notToml + " --estimate " + out_ + "/angles.csv",
+  };
+  for (const std::string& args : cases) {
+    const CommandRun r = run(args);
+    EXPECT_EQ(r.exitCode, 1) << args << ": " << r.err;
+    EXPECT_EQ(lines(r.err), 1u) << args << ": " << r.err;
+    EXPECT_TRUE(startsWith(r.err, "error: ")) << args << ": " << r.err;
+    EXPECT_EQ(r.out, "") << args;
+  }
 }
 
 }  // namespace
