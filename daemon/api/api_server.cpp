@@ -13,8 +13,10 @@
 #include <unistd.h>
 
 #include <cctype>
+#include <cerrno>
 #include <chrono>
 #include <condition_variable>
+#include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <mutex>
@@ -487,17 +489,23 @@ void ApiServer::start() {
   // browsers cannot hold every worker of the small pool.
   d.server->set_keep_alive_timeout(1);
   d.server->set_keep_alive_max_count(1000);
+  d.routes.clear();  // a start that failed before may have listed them (the daemon retries)
   d.installRoutes();
   d.installHooks();
 
+  // httplib leaves bind()'s errno in place (measured: EADDRINUSE for a held port,
+  // EADDRNOTAVAIL for an address the box does not have yet); 0: the host did not resolve.
+  errno = 0;
   if (port == 0) {
     d.boundPort = d.server->bind_to_any_port(host);
   } else {
     d.boundPort = d.server->bind_to_port(host, port) ? port : -1;
   }
   if (d.boundPort <= 0) {
+    const int bindErrno = errno;
     d.server.reset();
-    throw ApiError("[api] listen " + d.settings.listen + ": cannot bind (address in use?)");
+    throw ApiError("[api] listen " + d.settings.listen + ": cannot bind: " +
+                   (bindErrno != 0 ? std::strerror(bindErrno) : "the address does not resolve"));
   }
   d.listener = std::thread([&d] { d.server->listen_after_bind(); });
   while (!d.server->is_running()) std::this_thread::sleep_for(std::chrono::milliseconds(1));

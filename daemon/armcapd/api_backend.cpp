@@ -178,20 +178,51 @@ ApiSettings apiSettingsFrom(const DaemonConfig& config) {
   return s;
 }
 
+namespace {
+
+// How long a failed API start waits before the next attempt. What fails at boot gets better
+// on its own within seconds to a minute (DHCP hands out the LAN address of [api] listen, a
+// program holding the port exits, a deploy step writes the TLS files), so 10 s keeps a
+// dashboard that has been down since boot at most 10 s behind the network: about one page
+// reload. An attempt costs a bind() and reading the token (and TLS) files, on the loop, a
+// few milliseconds every 10 s; the log says each reason once, so retrying never floods it.
+constexpr double kApiRetry_s = 10.0;
+
+// Starts the server, and again every kApiRetry_s until it listens. Loop thread.
+// "Log a problem and carry on": the button, capture and the nightly jobs do not need the
+// dashboard, and a taken port must not cost a clinic its recordings.
+class ApiStarter {
+ public:
+  ApiStarter(Appliance& appliance, ApiServer& server) : appliance_(appliance), server_(server) {}
+
+  void attempt() {
+    try {
+      server_.start();  // says "api: listening on URL" and writes api.port
+    } catch (const std::exception& e) {
+      if (e.what() != lastError_) {  // once per distinct reason
+        lastError_ = e.what();
+        logError("api: %s; running without the REST API, trying again every %.0f s", e.what(),
+                 kApiRetry_s);
+      }
+      appliance_.postAfter(kApiRetry_s, [this] { attempt(); });
+    }
+  }
+
+ private:
+  Appliance& appliance_;
+  ApiServer& server_;
+  std::string lastError_;
+};
+
+}  // namespace
+
 int runApplianceWithApi(Appliance& appliance, const DaemonConfig& config) {
   const std::unique_ptr<ApiBackend> backend =
       makeApplianceApiBackend(appliance, config.databasePath(), config.recordingsPath());
   ApiServer server(apiSettingsFrom(config), *backend);
-  appliance.post([&] {
-    try {
-      server.start();
-    } catch (const std::exception& e) {
-      // "Log a problem and carry on": the button, capture and the nightly jobs do not need
-      // the dashboard, and a taken port must not cost a clinic its recordings.
-      logError("api: %s; running without the REST API", e.what());
-    }
-  });
-  const int rc = appliance.run();
+  ApiStarter starter(appliance, server);
+  appliance.post([&] { starter.attempt(); });
+  const int rc = appliance.run();  // no timer fires after it returns: starter is done
   server.stop();
   return rc;
 }

@@ -228,6 +228,10 @@ void Appliance::requestProcess(int64_t sessionId, std::function<void(const Sessi
 
 void Appliance::post(std::function<void()> fn) { impl_->loop.post(std::move(fn)); }
 
+void Appliance::postAfter(double delay_s, std::function<void()> fn) {
+  impl_->loop.addTimer(delay_s, false, std::move(fn));  // one-shot: removed once it fired
+}
+
 void Appliance::requestShutdown() {
   impl_->loop.post([this] { impl_->shutdown(); });
 }

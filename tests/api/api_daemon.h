@@ -66,7 +66,10 @@ class ApiDaemon {
   const std::string& token() const { return token_; }
 
   /// Starts armcapd and waits (up to timeout_s) for STATE_DIR/api.port; false on timeout.
-  bool start(double timeout_s = 30) {
+  bool start(double timeout_s = 30) { return launch() && waitForApi(timeout_s); }
+
+  /// Writes armcapd.toml and starts armcapd, without waiting for anything.
+  bool launch() {
     {
       std::ofstream config(dir_ / "armcapd.toml");
       config << "[camera]\nbackend = \"sim\"\nseed = 3\n";
@@ -91,6 +94,12 @@ class ApiDaemon {
       ::execl(kArmcapdPath.c_str(), kArmcapdPath.c_str(), "--config", configPath.c_str(), nullptr);
       ::_exit(127);
     }
+    return true;
+  }
+
+  /// Waits (up to timeout_s) for STATE_DIR/api.port, then reads the port and the token;
+  /// false on timeout or when armcapd ended.
+  bool waitForApi(double timeout_s) {
     const auto deadline =
         std::chrono::steady_clock::now() + std::chrono::duration<double>(timeout_s);
     while (std::chrono::steady_clock::now() < deadline) {

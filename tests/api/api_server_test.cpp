@@ -2,6 +2,8 @@
 // configured token, listen errors (label unit: no daemon, no camera).
 #include <armcap/daemon/api_server.h>
 
+#include "held_port.h"
+
 #include <httplib.h>
 
 #include <gtest/gtest.h>
@@ -16,6 +18,7 @@
 #include <vector>
 
 using namespace armcap::daemon;
+using armcap::test::HeldPort;
 namespace fs = std::filesystem;
 
 namespace {
@@ -164,6 +167,43 @@ TEST_F(ApiServerFake, BearerSchemeIsCaseInsensitiveAndTheTokenExact) {
            "Bearer " + token.substr(1), "Bearer " + token + " " + token, "beärer " + token, token})
     EXPECT_EQ(statusWith(refused), 401) << refused;
   EXPECT_EQ(cli.Get("/api/v1/status")->status, 401);  // no header at all
+}
+
+// What start() threw ("" when it started).
+std::string startError(ApiServer& server) {
+  try {
+    server.start();
+  } catch (const ApiError& e) {
+    return e.what();
+  }
+  return "";
+}
+
+// armcapd retries a failed start on the same server every 10 s: the reason names what bind()
+// said (the daemon logs each distinct one), and a later start() works once the cause is gone.
+TEST_F(ApiServerFake, FailedStartSaysWhyAndALaterStartOnTheSameServerListens) {
+  HeldPort held;
+  settings_.listen = "127.0.0.1:" + std::to_string(held.port());
+  ApiServer server(settings_, backend_);
+  EXPECT_EQ(startError(server),
+            "[api] listen " + settings_.listen + ": cannot bind: Address already in use");
+  EXPECT_FALSE(fs::exists(dir_ / "api.port"));
+  held.release();
+  server.start();
+  EXPECT_EQ(server.port(), held.port());
+  auto cli = client(server);
+  EXPECT_EQ(cli.Get("/api/v1/status")->status, 200);
+  const auto put = cli.Put("/api/v1/status", "", "application/json");
+  ASSERT_TRUE(put);
+  EXPECT_EQ(put->status, 405);
+  EXPECT_EQ(put->get_header_value("Allow"), "GET");
+  server.stop();
+
+  // An address the box does not have (yet): TEST-NET-1 of RFC 5737 is never local.
+  settings_.listen = "192.0.2.1:0";
+  ApiServer lan(settings_, backend_);
+  EXPECT_EQ(startError(lan),
+            "[api] listen 192.0.2.1:0: cannot bind: Cannot assign requested address");
 }
 
 TEST_F(ApiServerFake, BadListenAndTlsSettingsAreOneLineErrors) {

@@ -1,5 +1,6 @@
 // The REST API of the real armcapd over loopback HTTP(S): every endpoint, auth, TLS, errors.
 #include "api_daemon.h"
+#include "held_port.h"
 
 #include <armcap/daemon/storage.h>
 
@@ -9,6 +10,7 @@
 #include <sys/stat.h>
 
 #include <cstdlib>
+#include <iostream>
 #include <regex>
 
 using armcap::daemon::Storage;
@@ -440,6 +442,24 @@ TEST_F(ApiSystem, DashboardIsServedWithoutTokenAndApiPortGoesAway) {
   EXPECT_NE(daemon_->log().find("api: listening on http://127.0.0.1:"), std::string::npos);
 }
 
+size_t occurrences(const std::string& text, const std::string& part) {
+  size_t count = 0;
+  for (size_t at = text.find(part); at != std::string::npos; at = text.find(part, at + 1)) ++count;
+  return count;
+}
+
+// Polls the log until it holds part (or timeout_s passes, or armcapd ended).
+bool waitForLog(const ApiDaemon& daemon, const std::string& part, double timeout_s) {
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::duration<double>(timeout_s);
+  while (std::chrono::steady_clock::now() < deadline && daemon.running()) {
+    if (daemon.log().find(part) != std::string::npos) return true;
+    sleepFor(0.1);
+  }
+  return daemon.log().find(part) != std::string::npos;
+}
+
+// A port another armcapd holds for good: said once with bind()'s reason, the box runs on
+// (it keeps trying every 10 s: ApiStartup.HeldPortIsRetriedAndTheApiAnswersOnceFreed).
 TEST(ApiStartup, TakenPortIsLoggedAndTheApplianceRunsOn) {
   ApiDaemon first("taken-first");
   ASSERT_TRUE(first.start());
@@ -447,9 +467,61 @@ TEST(ApiStartup, TakenPortIsLoggedAndTheApplianceRunsOn) {
   second.listen = "127.0.0.1:" + std::to_string(first.port());
   EXPECT_FALSE(second.start(8));  // never writes api.port
   EXPECT_TRUE(second.running()) << second.log();
-  EXPECT_NE(second.log().find("cannot bind"), std::string::npos) << second.log();
+  EXPECT_EQ(occurrences(second.log(), "api: [api] listen " + second.listen +
+                                          ": cannot bind: Address already in use; running "
+                                          "without the REST API, trying again every 10 s\n"),
+            1u)
+      << second.log();
   EXPECT_EQ(second.terminate(), 0);
   EXPECT_EQ(first.terminate(), 0);
+}
+
+// A box that booted before its network (or with its port held for a while) stayed without an
+// API until restarted: the start is now retried every 10 s, the reason logged once, and the
+// button, capture and jobs work meanwhile.
+TEST(ApiStartup, HeldPortIsRetriedAndTheApiAnswersOnceFreed) {
+  armcap::test::HeldPort held;
+  ApiDaemon daemon("retry");
+  daemon.listen = "127.0.0.1:" + std::to_string(held.port());
+  ASSERT_TRUE(daemon.launch());
+  const std::string failure = "cannot bind: Address already in use; running without the REST API";
+  ASSERT_TRUE(waitForLog(daemon, failure, 30)) << daemon.log();
+  const auto firstFailure = std::chrono::steady_clock::now();
+
+  // The button records and the job processes while there is no API.
+  ASSERT_TRUE(waitForLog(daemon, "state fault -> idle", 30)) << daemon.log();
+  daemon.press();
+  ASSERT_TRUE(waitForLog(daemon, "session 1 started (button press)", 10)) << daemon.log();
+  sleepFor(3);
+  daemon.press();
+
+  // Two more attempts at least (25 s > 2 x 10 s): still one line for the one reason.
+  const double heldFor_s = 25;
+  sleepFor(heldFor_s -
+           std::chrono::duration<double>(std::chrono::steady_clock::now() - firstFailure).count());
+  EXPECT_FALSE(std::filesystem::exists(daemon.stateDir() / "api.port"));
+  EXPECT_EQ(occurrences(daemon.log(), failure), 1u) << daemon.log();
+  EXPECT_TRUE(daemon.running());
+
+  // Freed: the API answers within the retry interval (10 s) plus a margin for a loaded box.
+  held.release();
+  const auto freed = std::chrono::steady_clock::now();
+  ASSERT_TRUE(daemon.waitForApi(10 + 20)) << daemon.log();
+  const double took_s =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - freed).count();
+  std::cout << "API listening " << took_s << " s after the port was freed\n";
+  EXPECT_EQ(daemon.port(), held.port());
+  EXPECT_EQ(occurrences(daemon.log(),
+                        "api: listening on http://127.0.0.1:" + std::to_string(held.port()) + " "),
+            1u)
+      << daemon.log();
+  EXPECT_EQ(occurrences(daemon.log(), failure), 1u) << daemon.log();
+  const auto cli = daemon.client();
+  ASSERT_TRUE(waitForState(*cli, 1, "done", 120)) << daemon.log();
+  const json sessions = body(cli->Get("/api/v1/sessions"));
+  ASSERT_EQ(sessions["sessions"].size(), 1u) << sessions;
+  EXPECT_EQ(sessions["sessions"][0]["end_reason"], "button");
+  EXPECT_EQ(daemon.terminate(), 0) << daemon.log();
 }
 
 TEST(ApiTls, HttpsWithSelfSignedCertificate) {

@@ -26,8 +26,10 @@ ApiSettings apiSettingsFrom(const DaemonConfig& config);
 /// command of the event loop, so after storage and the loop exist, with the loop thread's
 /// signal mask (SIGTERM reaches only the signalfd) and before READY=1 (which follows the
 /// camera's first word, posted later). Tear down in reverse: the server stops after the
-/// loop returns. An API that cannot start (port taken, bad TLS files) is logged and the
-/// appliance runs on without it. Returns the appliance's exit code.
+/// loop returns. An API that cannot start (port taken, a listen address the box does not
+/// have yet, unreadable TLS files) is logged, once per distinct reason, and tried again
+/// every 10 s on the loop; the appliance runs on without it meanwhile. Returns the
+/// appliance's exit code.
 int runApplianceWithApi(Appliance& appliance, const DaemonConfig& config);
 
 }  // namespace armcap::daemon

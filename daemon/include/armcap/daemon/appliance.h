@@ -65,6 +65,9 @@ class Appliance {
   void requestProcess(int64_t sessionId, std::function<void(const SessionReply&)> reply);
   /// Posts fn to the event loop (REST handlers use this instead of touching state).
   void post(std::function<void()> fn);
+  /// Runs fn on the event loop once, delay_s (> 0) from now (monotonic): a retry later, such
+  /// as the REST API's start. Loop thread only (from a posted command or a loop callback).
+  void postAfter(double delay_s, std::function<void()> fn);
   void requestShutdown();
 
  private:
