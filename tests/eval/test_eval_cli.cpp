@@ -108,7 +108,7 @@ TEST_F(EvalCli, MotEstimateIsMappedBackWithOpenSimSigns) {
   EXPECT_NEAR(j["joints"]["shoulder_flexion"]["rms_deg"].get<double>(), 0.0, 1e-9);
 }
 
-TEST_F(EvalCli, BadInputGivesOneLineAndExitCodeOne) {
+TEST_F(EvalCli, BadInputGivesOneLineAndExitCodeOneAMissingFileTwo) {
   const std::string late = write("late.csv", std::string(kHeader) + "5.0,1,2,3,4\n6.0,1,2,3,4\n");
   CommandRun r = runArmcap("eval --truth " + truth_ + " --estimate " + late);
   EXPECT_EQ(r.exitCode, 1);
@@ -120,9 +120,10 @@ TEST_F(EvalCli, BadInputGivesOneLineAndExitCodeOne) {
   EXPECT_EQ(r.exitCode, 1);
   EXPECT_EQ(r.err, "error: " + broken + ":2: row has 3 fields, expected 5: truncated line?\n");
 
+  // A named file that does not exist is a bad argument (2), as in every command.
   r = runArmcap("eval --truth /nonexistent.csv --estimate " + estimate_);
-  EXPECT_EQ(r.exitCode, 1);
-  EXPECT_NE(r.err.find("/nonexistent.csv: cannot open"), std::string::npos) << r.err;
+  EXPECT_EQ(r.exitCode, 2);
+  EXPECT_NE(r.err.find("/nonexistent.csv: no such file or folder"), std::string::npos) << r.err;
 
   const std::string blank = write("blank.csv", std::string(kHeader) + "0.0,,,,\n0.3,,,,\n");
   r = runArmcap("eval --truth " + truth_ + " --estimate " + blank);
