@@ -289,11 +289,16 @@ std::string metricsText(const StatusSnapshot& s, Storage* storage, const HttpCou
                        fraction.get<double>());
       detectionWritten = true;
     }
+    // timings_s.total is the whole run's (its steps plus what none covers); a report
+    // without it (older armcap) gets the sum of its steps.
+    const json timings = report->value("timings_s", json::object());
     double total_s = 0;
-    const json timings =
-        report->value("timings_s", json::object());  // kept alive: items() refers to it
-    for (const auto& [stage, seconds] : timings.items())
-      if (seconds.is_number()) total_s += seconds.get<double>();
+    if (timings.contains("total") && timings["total"].is_number()) {
+      total_s = timings["total"].get<double>();
+    } else {
+      for (const auto& [stage, seconds] : timings.items())
+        if (seconds.is_number()) total_s += seconds.get<double>();
+    }
     jobSum_s += total_s;
     ++jobCount;
   }

@@ -269,7 +269,8 @@ ProcessResult processRecording(const std::string& recordingDir, const std::strin
   }
   result.timings.trajectory_s = secondsSince(stepStart);
   result.trajectory.timings.insert(result.trajectory.timings.begin(),
-                                   {{"decode", result.timings.decode_s},
+                                   {{"open", result.timings.open_s},
+                                    {"decode", result.timings.decode_s},
                                     {"tracking", result.timings.tracking_s},
                                     {"depth_lifting", result.timings.lifting_s}});
 
@@ -281,6 +282,11 @@ ProcessResult processRecording(const std::string& recordingDir, const std::strin
     writeTrajectoryOutputs(result.trajectory, outDir, outputs);
     result.timings.write_s = secondsSince(stepStart);
     result.timings.total_s = secondsSince(totalStart);
+    // report.json's timings_s.total is the whole run so far: the steps listed plus what no
+    // step covers (the replay loop between frames, the files just written).
+    double listed_s = 0;
+    for (const auto& step : result.trajectory.timings) listed_s += step.duration_s;
+    result.trajectory.unlistedTime_s = std::max(0.0, result.timings.total_s - listed_s);
     nlohmann::json report = nlohmann::json::parse(trajectoryReportJson(result.trajectory));
     report["tracking"] = nlohmann::json::parse(trackingReportJson(result));
     const SubjectSources& from = result.subjectSources;

@@ -36,6 +36,9 @@ print("process timings_s: %s" % ", ".join("%s %.3f" % kv for kv in timings.items
 assert "decode" in steps and steps["decode"] > 0, "no decode step in timings_s: %s" % timings
 assert timings["total"] >= sum(steps.values()) - 1e-9, \
     "total %.6f s < sum of the steps %.6f s" % (timings["total"], sum(steps.values()))
+# ... and the same whole-run figure as the tracking section's (armcap process's own clock).
+assert abs(timings["total"] - report["tracking"]["timings_s"]["total"]) < 1e-6, \
+    "total %.6f s, tracking says %.6f s" % (timings["total"], report["tracking"]["timings_s"]["total"])
 assert report["ik"]["missing_samples"]["shoulder_bridged"] >= 20, report["ik"]["missing_samples"]
 s, lengths = report["subject"], report["segment_lengths"]
 open(work + "/flags", "w").write(
