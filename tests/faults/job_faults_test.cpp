@@ -8,7 +8,10 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <atomic>
+#include <thread>
+#include <vector>
 
 using namespace armcap::daemon;
 using namespace armcap::test;
@@ -20,11 +23,39 @@ bool jobIs(Storage& s, JobState state) {
   return job && job->state == state;
 }
 
+// One busy thread per core at normal priority for as long as it lives. The job thread runs
+// at SCHED_IDLE (job_runner.cpp), which gets a core only when nothing else wants it: with
+// these spinning, a job that takes 0.1 s on an idle machine is held for as long as the test
+// needs, so the kill lands inside the IK whatever the machine's speed.
+class CpuHogs {
+ public:
+  CpuHogs() {
+    const unsigned n = std::max(1u, std::thread::hardware_concurrency());
+    for (unsigned i = 0; i < n; ++i)
+      threads_.emplace_back([this] {
+        while (!stop_.load(std::memory_order_relaxed)) {
+        }
+      });
+  }
+  ~CpuHogs() {
+    stop_ = true;
+    for (std::thread& t : threads_) t.join();
+  }
+  CpuHogs(const CpuHogs&) = delete;
+  CpuHogs& operator=(const CpuHogs&) = delete;
+
+ private:
+  std::atomic<bool> stop_{false};
+  std::vector<std::thread> threads_;
+};
+
 }  // namespace
 
 // Expectation: kill -9 while the job processes session 1; at restart the job is requeued and
 // completes once (session done, one set of results, two starts) and its angles.csv equals,
-// byte for byte, an uninterrupted processing of the same stored samples.
+// byte for byte, an uninterrupted processing of the same stored samples. The IK of 25 s takes
+// about 0.1 s on an idle machine, shorter than a poll: CpuHogs hold the SCHED_IDLE job thread
+// inside it until the kill.
 TEST(JobFaults, KillNineDuringTheJobCompletesOnceWithTheSameAngles) {
   FaultDaemon daemon("killjob");
   daemon.start();
@@ -32,12 +63,16 @@ TEST(JobFaults, KillNineDuringTheJobCompletesOnceWithTheSameAngles) {
   daemon.press();
   ASSERT_TRUE(waitForDb(daemon.database(), 10, [](Storage& s) { return s.sampleCount(1) > 0; }))
       << daemon.log();
-  pause_s(25);     // long enough that the IK takes seconds, so the kill lands inside it
-  daemon.press();  // schedule "immediate": the job starts as soon as the box is idle
-  ASSERT_TRUE(waitForDb(daemon.database(), 20, [](Storage& s) {
-    return jobIs(s, JobState::Running);
-  })) << daemon.log();
-  daemon.kill9();
+  pause_s(25);
+  {
+    const CpuHogs hogs;
+    daemon.press();  // schedule "immediate": the job starts as soon as the box is idle
+    ASSERT_TRUE(waitForDb(daemon.database(), 30, [](Storage& s) {
+      return jobIs(s, JobState::Running);
+    })) << daemon.log();
+    pause_s(0.5);  // inside the job, past its start
+    daemon.kill9();
+  }
   {
     Storage storage(daemon.database());
     ASSERT_EQ(storage.integrityCheck(), "ok");
