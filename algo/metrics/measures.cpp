@@ -133,6 +133,12 @@ const MeasureInfo& measureInfo(Measure measure) {
   return kMeasures[i];
 }
 
+std::optional<Measure> measureNamed(std::string_view name) {
+  for (int k = 0; k < kMeasureCount; ++k)
+    if (name == kMeasures[k].name) return static_cast<Measure>(k);
+  return std::nullopt;
+}
+
 bool withinNoise(Measure measure, double value) {
   return std::isfinite(value) &&
          std::abs(value) < kNoiseFloorRatio * measureInfo(measure).noiseFloor;

@@ -10,6 +10,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <optional>
 #include <sstream>
 
 namespace armcap::daemon::api {
@@ -307,23 +308,10 @@ std::optional<std::string> sessionDetailJson(Storage& storage, int64_t sessionId
 namespace {
 
 // Each measure's unit and meaning (algo/metrics.h), for whoever reads the numbers.
-json measureUnits() {
-  json units = json::object();
-  for (int k = 0; k < algo::kMeasureCount; ++k) {
-    const algo::MeasureInfo& info = algo::measureInfo(static_cast<algo::Measure>(k));
-    units[info.name] = {
-        {"unit", info.unit}, {"description", info.description}, {"noise_floor", info.noiseFloor}};
-  }
-  return units;
-}
-
 // Whether a stored median is within the system's noise (algo::withinNoise), by its name.
 bool medianWithinNoise(const std::string& name, double median) {
-  for (int k = 0; k < algo::kMeasureCount; ++k) {
-    const auto measure = static_cast<algo::Measure>(k);
-    if (name == algo::measureInfo(measure).name) return algo::withinNoise(measure, median);
-  }
-  return false;
+  const std::optional<algo::Measure> measure = algo::measureNamed(name);
+  return measure && algo::withinNoise(*measure, median);
 }
 
 json summaryJson(const SessionMetricsRow& m) {
@@ -379,7 +367,7 @@ std::optional<std::string> sessionMetricsJson(Storage& storage, int64_t sessionI
   return dumpJson(json{{"session", sessionMeta(*session)},
                        {"summary", summaryJson(*metrics)},
                        {"movements", movements},
-                       {"measures", measureUnits()}});
+                       {"measures", json::parse(measureCatalogueJson())}});
 }
 
 std::string progressJson(Storage& storage, double sinceUnix_s, double untilUnix_s) {
@@ -405,7 +393,7 @@ std::string progressJson(Storage& storage, double sinceUnix_s, double untilUnix_
   return dumpJson(json{{"since", isoUtc(sinceUnix_s)},
                        {"until", isoUtc(untilUnix_s)},
                        {"sessions", sessions},
-                       {"measures", measureUnits()},
+                       {"measures", json::parse(measureCatalogueJson())},
                        {"adherence",
                         {{"session_days", days},
                          {"days_with_session_last_30", last30},

@@ -2,6 +2,7 @@
 // (daemon/armcap/cli.md): one entry per movement, the session summary, each measure's unit.
 #include "metrics_json.h"
 
+#include <armcap/daemon/formats.h>
 #include <armcap/daemon/trajectory_pipeline.h>
 #include <armcap/daemon/version.h>
 
@@ -106,12 +107,7 @@ algo::MotionSeries movementSeries(const TrajectoryResult& r) {
 std::string metricsJson(const TrajectoryResult& r) {
   const algo::MetricsParams& p = r.settings.metrics;
   const algo::SessionMetrics& m = r.metrics;
-  json units = json::object();
-  for (int k = 0; k < algo::kMeasureCount; ++k) {
-    const algo::MeasureInfo& info = algo::measureInfo(static_cast<algo::Measure>(k));
-    units[info.name] = {
-        {"unit", info.unit}, {"description", info.description}, {"noise_floor", info.noiseFloor}};
-  }
+  const json units = json::parse(measureCatalogueJson());
   json movements = json::array();
   for (std::size_t i = 0; i < m.movements.size(); ++i) {
     const algo::MovementMetrics& mv = m.movements[i];

@@ -36,6 +36,16 @@ inline void sleepFor(double seconds) {
   std::this_thread::sleep_for(std::chrono::duration<double>(seconds));
 }
 
+/// Signals a child (unless sig is 0), waits for it and forgets it (pid = -1): its exit code,
+/// 128 + the signal when a signal ended it.
+inline int signalAndReap(pid_t& pid, int sig) {
+  if (sig != 0) ::kill(pid, sig);
+  int status = 0;
+  ::waitpid(pid, &status, 0);
+  pid = -1;
+  return WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
+}
+
 class ApiDaemon {
  public:
   explicit ApiDaemon(const std::string& name) {
@@ -173,13 +183,7 @@ class ApiDaemon {
   }
 
   /// SIGTERM and wait: the exit code (128 + signal when killed).
-  int terminate() {
-    ::kill(pid_, SIGTERM);
-    int status = 0;
-    ::waitpid(pid_, &status, 0);
-    pid_ = -1;
-    return WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
-  }
+  int terminate() { return signalAndReap(pid_, SIGTERM); }
 
  private:
   fs::path dir_;

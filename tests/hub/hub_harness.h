@@ -218,13 +218,7 @@ class HubProcess {
     logFd_ = -1;
   }
   /// SIGTERM and wait: the exit code.
-  int terminate() {
-    ::kill(pid_, SIGTERM);
-    int status = 0;
-    ::waitpid(pid_, &status, 0);
-    pid_ = -1;
-    return WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
-  }
+  int terminate() { return signalAndReap(pid_, SIGTERM); }
 
  private:
   std::string database_;

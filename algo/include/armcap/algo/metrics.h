@@ -19,7 +19,9 @@
 
 #include <array>
 #include <cstddef>
+#include <optional>
 #include <string>
+#include <string_view>
 #include <vector>
 
 namespace armcap::algo {
@@ -152,6 +154,9 @@ struct MeasureInfo {
   double noiseFloor;
 };
 const MeasureInfo& measureInfo(Measure measure);
+
+/// The measure whose MeasureInfo::name is `name`, if any.
+std::optional<Measure> measureNamed(std::string_view name);
 
 /// A value is within the system's noise when the noise floor is more than a fifth of it.
 inline constexpr double kNoiseFloorRatio = 5.0;

@@ -1,4 +1,5 @@
-// File formats of daemon/armcap/cli.md: OpenSim TRC, Vicon Nexus CSV, angles.csv and OpenSim .mot.
+// File formats of daemon/armcap/cli.md: OpenSim TRC, Vicon Nexus CSV, angles.csv, OpenSim .mot,
+// and the measure catalogue of metrics.json.
 //
 // Conventions shared by every reader and writer here:
 // - Positions are metres in memory, whatever the file's unit (one conversion: unitToMetres).
@@ -150,5 +151,13 @@ AngleTable anglesFromMot(const MotTable& mot, const std::string& sourceName);
 /// Reads angles from a file by its extension: ".mot"/".sto" via readMot + anglesFromMot,
 /// anything else as angles.csv.
 AngleTable readAngleFile(const std::string& path);
+
+// ---------------------------------------------------------------------------------------
+// metrics.json's measure catalogue
+// ---------------------------------------------------------------------------------------
+
+/// Every outcome measure (algo::measureInfo) as the JSON object text that metrics.json's
+/// "units" and the API's "measures" carry: {"NAME": {"unit", "description", "noise_floor"}}.
+std::string measureCatalogueJson();
 
 }  // namespace armcap::daemon
