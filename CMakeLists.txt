@@ -122,6 +122,10 @@ endfunction()
 # Data shipped with the sources (tests/data) and the version, for every target.
 set(ARMCAP_TEST_DATA_DIR ${CMAKE_CURRENT_SOURCE_DIR}/tests/data)
 
+# Every install() rule without a component is the kiosk's (deploy/CMakeLists.txt packages
+# "kiosk" and "hub" apart).
+set(CMAKE_INSTALL_DEFAULT_COMPONENT_NAME kiosk)
+
 # Dependency direction (house style): algo <- nothing of ours; hal <- nothing of ours;
 # daemon joins them. Each has its own include root, so a wrong-way include fails.
 add_subdirectory(algo)

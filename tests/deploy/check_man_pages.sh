@@ -1,16 +1,18 @@
 #!/usr/bin/env bash
 # The man pages render without warnings and keep up with the programs: every command of
 # `armcap --help` and every long option of each command's --help is in armcap.1, every
-# option of `armcapd --help` in armcapd.8 (an option added to the code but not to its page
-# fails here).
-# Usage: check_man_pages.sh MAN_DIR ARMCAP ARMCAPD
+# option of `armcapd --help` in armcapd.8 and of `armcap-hub --help` in armcap-hub.8 (an
+# option added to the code but not to its page fails here).
+# Usage: check_man_pages.sh MAN_DIR ARMCAP ARMCAPD [ARMCAP_HUB]  (no hub built: its page is
+# only rendered)
 set -euo pipefail
 man_dir=$1
 armcap=$2
 armcapd=$3
+hub=${4:-}
 fail=0
 
-for page in "$man_dir/armcap.1" "$man_dir/armcapd.8"; do
+for page in "$man_dir/armcap.1" "$man_dir/armcapd.8" "$man_dir/armcap-hub.8"; do
   # groff itself (groff-base, which deploy/bootstrap.sh installs), not man: minimal Debian
   # images have no man-db.
   warnings=$(groff -man -Tutf8 -ww -z "$page" 2>&1 || true)
@@ -40,6 +42,12 @@ done
 for option in $("$armcapd" --help | options_of); do
   in_page "$option" "$man_dir/armcapd.8" || { echo "armcapd.8 lacks '$option'" >&2; fail=1; }
 done
+if [ -n "$hub" ]; then
+  for option in $("$hub" --help | options_of); do
+    in_page "$option" "$man_dir/armcap-hub.8" || { echo "armcap-hub.8 lacks '$option'" >&2; fail=1; }
+  done
+fi
 
-[ "$fail" -eq 0 ] && echo "man pages: armcap.1 ($(wc -w <<<"$commands") commands) and armcapd.8 match --help"
+[ "$fail" -eq 0 ] &&
+  echo "man pages: armcap.1 ($(wc -w <<<"$commands") commands), armcapd.8 and armcap-hub.8 match --help"
 exit "$fail"
