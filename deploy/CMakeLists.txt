@@ -4,6 +4,7 @@
 #   udev/     camera and gpiochip rules             bootstrap.sh, demo.sh  developer set-up
 #   debian/   the kiosk's maintainer scripts, debian/hub/ the hub's
 #   man/      armcap(1), armcapd(8), armcap-hub(8)
+#   wireguard/armcap-wg  the clinic's tunnel    prometheus/  scrape config and alert rules
 include(GNUInstallDirs)
 
 set(ARMCAP_UNIT_DIR "/lib/systemd/system" CACHE PATH "Where armcapd.service is installed")
@@ -40,6 +41,11 @@ if(ARMCAP_WITH_HUB)
           DESTINATION ${ARMCAP_HUB_DOCDIR} COMPONENT hub EXCLUDE_FROM_ALL)
   install(FILES ${CMAKE_CURRENT_BINARY_DIR}/changelog.gz DESTINATION ${ARMCAP_HUB_DOCDIR}
           COMPONENT hub EXCLUDE_FROM_ALL)
+  # The clinic's network: the WireGuard tool and the Prometheus configuration and alerts.
+  install(PROGRAMS wireguard/armcap-wg DESTINATION ${CMAKE_INSTALL_DATAROOTDIR}/armcap-hub
+          COMPONENT hub EXCLUDE_FROM_ALL)
+  install(FILES prometheus/prometheus.yml prometheus/armcap-alerts.yml
+          DESTINATION ${ARMCAP_HUB_DOCDIR}/examples COMPONENT hub EXCLUDE_FROM_ALL)
 endif()
 # Debian policy: a native package ships its changelog gzipped, reproducibly (-n: no timestamp).
 add_custom_command(OUTPUT ${CMAKE_CURRENT_BINARY_DIR}/changelog.gz

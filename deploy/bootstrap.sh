@@ -46,6 +46,7 @@ packages=(
   libpq-dev libssl-dev           # armcap-hub: PostgreSQL's client library, certificate pinning
   postgresql-15                  # tests/hub: the server the hub's tests start (as a non-root user)
   libfreenect0.5 libfreenect-bin # tests/freenect: fakenect's libfreenect (replay), its wrapper
+  prometheus wireguard-tools     # tests/deploy: the clinic's Prometheus and tunnel configurations
 )
 
 missing=()

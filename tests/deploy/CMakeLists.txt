@@ -16,6 +16,20 @@ if(TARGET armcap-hub)
                    --check-config)
   set_tests_properties(deploy.hub_config_is_valid PROPERTIES LABELS unit TIMEOUT 30)
 endif()
+# The clinic's network: the WireGuard tool pairs a hub and kiosks (wg-quick accepts every file);
+# the Prometheus configuration and alert rules pass promtool and their unit tests, and a real
+# Prometheus scrapes a real armcapd over HTTPS with the shipped kiosk scrape config.
+add_test(NAME deploy.wireguard_tunnel_configs
+         COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/check_wireguard.sh
+                 ${PROJECT_SOURCE_DIR}/deploy/wireguard/armcap-wg)
+set_tests_properties(deploy.wireguard_tunnel_configs PROPERTIES LABELS system TIMEOUT 60)
+if(TARGET armcapd)
+  add_test(NAME deploy.prometheus_scrapes_and_alerts
+           COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/check_monitoring.sh
+                   ${PROJECT_SOURCE_DIR}/deploy/prometheus
+                   ${CMAKE_CURRENT_SOURCE_DIR}/armcap-alerts.test.yml $<TARGET_FILE:armcapd>)
+  set_tests_properties(deploy.prometheus_scrapes_and_alerts PROPERTIES LABELS system TIMEOUT 120)
+endif()
 # The man pages render cleanly and name every command and option the programs' --help shows.
 if(TARGET armcapd AND TARGET armcap)
   add_test(NAME deploy.man_pages_match_help

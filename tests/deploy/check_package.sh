@@ -68,7 +68,9 @@ if [ "$with_hub" = hub ]; then
   for path in ./usr/sbin/armcap-hub ./lib/systemd/system/armcap-hub.service \
               ./usr/lib/sysusers.d/armcap-hub.conf ./etc/armcap/armcap-hub.toml \
               ./usr/share/doc/armcap-hub/hub.md ./usr/share/doc/armcap-hub/copyright \
-              ./usr/share/doc/armcap-hub/changelog.gz ./usr/share/man/man8/armcap-hub.8.gz; do
+              ./usr/share/doc/armcap-hub/changelog.gz ./usr/share/man/man8/armcap-hub.8.gz \
+              ./usr/share/armcap-hub/armcap-wg ./usr/share/doc/armcap-hub/examples/prometheus.yml \
+              ./usr/share/doc/armcap-hub/examples/armcap-alerts.yml; do
     echo "$hub_contents" | grep -q " $path\$" || { echo "missing from armcap-hub: $path" >&2; fail=1; }
   done
   for path in ./usr/sbin/armcapd ./usr/bin/armcap ./etc/armcap/armcapd.toml; do
