@@ -343,6 +343,56 @@ std::optional<int64_t> HubDatabase::storedSampleCount(const std::string& uid) {
   return r.integer(0, 0);
 }
 
+std::optional<HubSessionExport> HubDatabase::sessionExport(const std::string& uid) {
+  const std::string what = "read session " + uid;
+  constexpr const char* kIsoUtc = "YYYY-MM-DD\"T\"HH24:MI:SS.MS\"Z\"";
+  const Result s = impl_->exec(
+      what,
+      (std::string("SELECT s.uid, s.kiosk, k.patient, s.state,"
+                   " to_char(s.started_at AT TIME ZONE 'UTC', '") + kIsoUtc + "'),"
+       " to_char((s.started_at + coalesce(s.duration_s, 0) * interval '1 second')"
+       " AT TIME ZONE 'UTC', '" + kIsoUtc + "'), coalesce(s.subject->>'side', '')"
+       " FROM sessions s JOIN kiosks k ON k.name = s.kiosk WHERE s.uid = $1")
+          .c_str(),
+      Params().text(uid));
+  if (s.rows() == 0) return std::nullopt;
+  HubSessionExport out;
+  out.uid = s.text(0, 0);
+  out.kiosk = s.text(0, 1);
+  out.patient = s.text(0, 2);
+  out.state = s.text(0, 3);
+  out.startedAt = s.text(0, 4);
+  out.endedAt = s.text(0, 5);
+  out.side = s.text(0, 6);
+  auto real = [](const Result& r, int row, int col) { return r.isNull(row, col) ? kMissing : r.real(row, col); };
+  const Result j = impl_->exec(
+      what, "SELECT joint, min_deg, max_deg, range_deg, peak_velocity_deg_s FROM joint_summary"
+            " WHERE session_uid = $1 ORDER BY joint",
+      Params().text(uid));
+  for (int i = 0; i < j.rows(); ++i)
+    out.joints.push_back({j.text(i, 0), real(j, i, 1), real(j, i, 2), real(j, i, 3), real(j, i, 4)});
+  const Result m = impl_->exec(
+      what, "SELECT status, reliable_fraction, movements, measured_movements FROM session_metrics"
+            " WHERE session_uid = $1",
+      Params().text(uid));
+  if (m.rows() == 1) {
+    SessionMetricsRow metrics;
+    metrics.status = m.text(0, 0);
+    metrics.reliableFraction = m.real(0, 1);
+    metrics.movements = static_cast<int>(m.integer(0, 2));
+    metrics.measuredMovements = static_cast<int>(m.integer(0, 3));
+    const Result v = impl_->exec(
+        what, "SELECT measure, median, smallest_real_difference, movements FROM session_measures"
+              " WHERE session_uid = $1 ORDER BY measure",
+        Params().text(uid));
+    for (int i = 0; i < v.rows(); ++i)
+      metrics.measures.push_back(
+          {v.text(i, 0), real(v, i, 1), real(v, i, 2), static_cast<int>(v.integer(i, 3))});
+    out.metrics = metrics;
+  }
+  return out;
+}
+
 void HubDatabase::storeSession(const std::string& kiosk, int64_t pullId,
                                const PulledSession& s) {
   const SessionInfo& info = s.info;

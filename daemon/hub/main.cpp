@@ -1,5 +1,6 @@
 // armcap-hub: pulls every configured kiosk into PostgreSQL on a schedule and on demand
 // (daemon/hub/hub.md).
+#include <armcap/daemon/hub/fhir_export.h>
 #include <armcap/daemon/hub/hub_config.h>
 #include <armcap/daemon/hub/hub_database.h>
 #include <armcap/daemon/hub/hub_puller.h>
@@ -15,9 +16,12 @@
 #include <time.h>
 
 #include <algorithm>
+#include <cctype>
 #include <chrono>
+#include <ctime>
 #include <cstdio>
 #include <filesystem>
+#include <fstream>
 #include <map>
 #include <memory>
 #include <string>
@@ -32,6 +36,12 @@ constexpr const char* kDefaultConfig = "/etc/armcap/armcap-hub.toml";
 int fail(const std::string& message) {
   std::fprintf(stderr, "armcap-hub: %s\n", message.c_str());
   return 1;
+}
+
+// A command line that cannot be run: exit 2.
+int usageError(const std::string& message) {
+  std::fprintf(stderr, "armcap-hub: %s (see --help)\n", message.c_str());
+  return 2;
 }
 
 double nowUnix_s() {
@@ -157,6 +167,49 @@ int run(const HubConfig& config) {
   }
 }
 
+// --fhir: one stored session's measures as a FHIR R4 Bundle, to a file (written whole, then
+// renamed into place) or to stdout.
+int exportFhir(const HubConfig& config, const std::string& uid, const std::string& outPath) {
+  HubDatabase database(config.database);
+  const std::optional<HubSessionExport> session = database.sessionExport(uid);
+  if (!session) return fail("--fhir " + uid + ": the hub holds no such session");
+  if (session->state != "done")
+    return fail("--fhir " + uid + ": the session is " + session->state +
+                ", not processed yet: it has no measures to export");
+  char now[32];
+  const std::time_t t = std::time(nullptr);
+  std::tm utc{};
+  gmtime_r(&t, &utc);
+  std::strftime(now, sizeof now, "%Y-%m-%dT%H:%M:%SZ", &utc);
+  const std::string bundle = fhirBundleJson(*session, now);
+  if (outPath.empty()) {
+    std::fputs(bundle.c_str(), stdout);
+    return 0;
+  }
+  const std::string part = outPath + ".part";
+  {
+    std::ofstream out(part, std::ios::binary | std::ios::trunc);
+    out << bundle;
+    out.close();
+    if (!out) return fail("--out " + outPath + ": cannot write " + part);
+  }
+  std::error_code error;
+  std::filesystem::rename(part, outPath, error);
+  if (error) return fail("--out " + outPath + ": " + error.message());
+  return 0;
+}
+
+// A session uid as the kiosks give it: 8-4-4-4-12 hexadecimal digits.
+bool isUuid(const std::string& text) {
+  if (text.size() != 36) return false;
+  for (std::size_t i = 0; i < text.size(); ++i) {
+    const bool dash = i == 8 || i == 13 || i == 18 || i == 23;
+    if (dash != (text[i] == '-')) return false;
+    if (!dash && !std::isxdigit(static_cast<unsigned char>(text[i]))) return false;
+  }
+  return true;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -169,6 +222,10 @@ int main(int argc, char** argv) {
   app.add_option("--config", configPath, std::string("configuration file (default ") + kDefaultConfig + ")");
   app.add_flag("--once", once, "pull every kiosk now (whatever its backoff), print one line each, exit");
   app.add_option("--kiosk", kiosk, "with --once: only this kiosk");
+  std::string fhirUid;
+  std::string outPath;
+  app.add_option("--fhir", fhirUid, "print session UID's measures as a FHIR R4 Bundle (JSON), exit");
+  app.add_option("--out", outPath, "with --fhir: write the Bundle to this file instead");
   app.add_flag("--check-config", check, "validate the configuration and exit");
   app.add_flag("--version", version, "print the version, exit");
   try {
@@ -184,10 +241,12 @@ int main(int argc, char** argv) {
     std::printf("armcap-hub %s\n", armcap::kVersion);
     return 0;
   }
-  if (!kiosk.empty() && !once) {
-    std::fprintf(stderr, "armcap-hub: --kiosk needs --once (see --help)\n");
-    return 2;
-  }
+  if (!kiosk.empty() && !once) return usageError("--kiosk needs --once");
+  if (!outPath.empty() && fhirUid.empty()) return usageError("--out needs --fhir");
+  if (!fhirUid.empty() && (once || check))
+    return usageError("--fhir goes alone, without --once or --check-config");
+  if (!fhirUid.empty() && !isUuid(fhirUid))
+    return usageError("--fhir " + fhirUid + ": not a session uid (8-4-4-4-12 hex digits)");
   const sigset_t signals = handledSignals();
   pthread_sigmask(SIG_BLOCK, &signals, nullptr);
   try {
@@ -197,6 +256,7 @@ int main(int argc, char** argv) {
       std::printf("%s: valid; %zu kiosks\n", configPath.c_str(), config.kiosks.size());
       return 0;
     }
+    if (!fhirUid.empty()) return exportFhir(config, fhirUid, outPath);
     return once ? pullOnce(config, kiosk) : run(config);
   } catch (const ConfigError& e) {
     return fail(e.what());

@@ -39,3 +39,12 @@ armcap_test(hub_database_test
   LABELS system
   PREFIX hub.
   PROPERTIES ${ARMCAP_HUB_TEST_PROPERTIES})
+
+# The FHIR R4 export of a stored session (and armcap-hub --fhir), held to R4's rules.
+armcap_test(hub_fhir_test
+  SOURCES hub_fhir_test.cpp
+  LIBS daemon_hub PkgConfig::LIBPQ nlohmann_json::nlohmann_json
+  LABELS system
+  PREFIX hub.
+  PROPERTIES ${ARMCAP_HUB_TEST_PROPERTIES})
+add_dependencies(hub_fhir_test armcap-hub)

@@ -53,6 +53,19 @@ struct PulledSession {
   std::optional<Result> result;
 };
 
+/// What the FHIR export needs of one stored session (fhir_export.h).
+struct HubSessionExport {
+  std::string uid;
+  std::string kiosk;
+  std::string patient;    ///< the kiosk's patient label
+  std::string state;      ///< the kiosk's state name ("done" once processed)
+  std::string startedAt;  ///< ISO 8601 UTC with milliseconds, "2026-12-12T07:01:02.000Z"
+  std::string endedAt;    ///< startedAt + duration_s, the same form
+  std::string side;       ///< "right" | "left" (the session's subject); "" = not known
+  std::vector<JointSummary> joints;
+  std::optional<SessionMetricsRow> metrics;  ///< summary and medians; no movementRows
+};
+
 /// One row of the pull record.
 struct PullRecord {
   int64_t id = 0;
@@ -116,6 +129,10 @@ class HubDatabase {
 
   /// How many samples the hub holds for a session; nullopt when it does not hold the session.
   std::optional<int64_t> storedSampleCount(const std::string& uid);
+
+  /// A stored session's joint summary and measures for export; nullopt when the hub does
+  /// not hold the uid.
+  std::optional<HubSessionExport> sessionExport(const std::string& uid);
 
   /// Stores one session in one transaction, keyed by its uid (inserted or replaced, so a
   /// repeat stores the same rows again), and in the same transaction moves the kiosk's cursor
