@@ -9,6 +9,9 @@
 
 #include <algorithm>
 #include <cstdio>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
 #include <set>
 
 using namespace armcap::test;
@@ -128,6 +131,18 @@ void recordOnEach(const std::vector<Kiosk*>& kiosks, double seconds) {
   for (Kiosk* k : kiosks) ASSERT_TRUE(k->waitAllDone()) << k->daemon().log();
 }
 
+// Records `count` sessions of 1.5 s on the kiosk one after the other and waits until all
+// are processed.
+void recordOneAfterAnother(Kiosk& k, int count) {
+  for (int i = 0; i < count; ++i) {
+    if (i > 0) sleepFor(1.2);  // the simulated subject back at rest
+    ASSERT_GT(k.startSession(), 0) << k.daemon().log();
+    sleepFor(1.5);
+    ASSERT_TRUE(k.stopSession());
+  }
+  ASSERT_TRUE(k.waitAllDone()) << k.daemon().log();
+}
+
 }  // namespace
 
 // Three kiosks, one session each: after one pull every session is in the hub once with the
@@ -193,13 +208,7 @@ TEST(HubSystem, KillNineMidPullLosesAndDuplicatesNothingAndTheCursorResumes) {
   const std::string db = freshDatabase(server, "hub_kill_nine");
   Kiosk k("k");
   ASSERT_TRUE(k.start()) << k.daemon().log();
-  for (int i = 0; i < 3; ++i) {
-    if (i > 0) sleepFor(1.2);  // the simulated subject back at rest
-    ASSERT_GT(k.startSession(), 0) << k.daemon().log();
-    sleepFor(1.5);
-    ASSERT_TRUE(k.stopSession());
-  }
-  ASSERT_TRUE(k.waitAllDone()) << k.daemon().log();
+  ASSERT_NO_FATAL_FAILURE(recordOneAfterAnother(k, 3));
 
   HubProcess hub(db);
   hub.hubSettings = "pull_interval_s = 60\nrequest_timeout_s = 30\npage_size = 1\n";
@@ -235,6 +244,84 @@ TEST(HubSystem, KillNineMidPullLosesAndDuplicatesNothingAndTheCursorResumes) {
   EXPECT_EQ(*pulls[0][2], storedBeforeKill);
   EXPECT_EQ(*pulls[1][0], "ok");
   EXPECT_EQ(*pulls[1][1], cursor);
+}
+
+// A PostgreSQL server of the test's own (the shared fixture's would cut the other tests'
+// connections): test_postgres.sh start, restart (as by a crash) and stop.
+class OwnPostgres {
+ public:
+  OwnPostgres() : dir_(std::filesystem::temp_directory_path() /
+                       ("armcap-own-pg-" + std::to_string(::getpid()))) {
+    started_ = run("start");
+    std::ifstream in(dir_ / "connection");
+    std::getline(in, server_.connection);
+  }
+  ~OwnPostgres() {
+    run("stop");
+    std::filesystem::remove_all(dir_);
+  }
+  bool started() const { return started_ && !server_.connection.empty(); }
+  const TestPostgres& server() const { return server_; }
+  bool restart() { return run("restart"); }
+
+ private:
+  bool run(const std::string& action) {
+    const std::string command = "sh " + std::string(ARMCAP_TEST_DATA_DIR) +
+                                "/../hub/test_postgres.sh " + action + " " + dir_.string() +
+                                " >" + (dir_.string() + ".log") + " 2>&1";
+    return std::system(command.c_str()) == 0;
+  }
+  std::filesystem::path dir_;
+  TestPostgres server_;
+  bool started_ = false;
+};
+
+// PostgreSQL crashes and comes back in the middle of a pull: the session being stored is
+// either whole or absent, the hub reconnects by itself, marks the cut pull interrupted, and
+// the next pull resumes from the cursor: every session once, as the kiosk holds it.
+TEST(HubSystem, PostgresRestartMidPullLosesAndDuplicatesNothingAndTheHubReconnects) {
+  ARMCAP_REQUIRE_TEST_POSTGRES(shared);  // the binaries are there (else skipped)
+  OwnPostgres own;
+  ASSERT_TRUE(own.started()) << "a server of the test's own did not start";
+  const std::string db = freshDatabase(own.server(), "hub_pg_restart");
+  Kiosk k("k");
+  ASSERT_TRUE(k.start()) << k.daemon().log();
+  ASSERT_NO_FATAL_FAILURE(recordOneAfterAnother(k, 3));
+
+  HubProcess hub(db);
+  hub.hubSettings = "pull_interval_s = 0.2\nbackoff_initial_s = 0.2\nbackoff_max_s = 0.4\n"
+                    "request_timeout_s = 30\npage_size = 1\n";
+  hub.writeConfig({&k});
+  ASSERT_TRUE(hub.start());
+  ASSERT_TRUE(hub.waitForLog("hub: k: stored session", 30)) << hub.log();
+  ::kill(k.daemon().pid(), SIGSTOP);  // the pull now waits on the kiosk, mid-way
+  sleepFor(0.3);
+  const int storedBefore = std::stoi(queryValue(db, "SELECT count(*) FROM sessions"));
+  ASSERT_TRUE(own.restart());
+  ::kill(k.daemon().pid(), SIGCONT);
+  EXPECT_GE(storedBefore, 1);
+  EXPECT_LT(storedBefore, 3) << "the server was not restarted mid-pull";
+
+  bool caughtUp = false;
+  for (int i = 0; i < 200 && !caughtUp; ++i, sleepFor(0.1))
+    caughtUp = queryValue(db, "SELECT count(*) FROM sessions") == "3" &&
+               queryValue(db, "SELECT count(*) FROM pulls WHERE outcome = 'running'") == "0";
+  ASSERT_TRUE(caughtUp) << hub.log();
+  EXPECT_TRUE(hub.waitForLog("hub database: ", 1)) << "the lost connection was not logged\n" << hub.log();
+  EXPECT_EQ(hub.terminate(), 0) << hub.log();
+  EXPECT_EQ(expectHubHoldsKiosk(db, k), 3u);
+  EXPECT_EQ(queryValue(db, "SELECT cursor FROM kiosks WHERE name = 'k'"),
+            queryValue(db, "SELECT max(change_number) FROM sessions"));
+  const Rows pulls = queryRows(db, "SELECT outcome, sessions_stored FROM pulls ORDER BY id");
+  ASSERT_GE(pulls.size(), 2u);
+  EXPECT_EQ(*pulls[0][0], "interrupted");  // its connection died with the server
+  EXPECT_EQ(*pulls[0][1], std::to_string(storedBefore));
+  int storedAfter = 0;
+  for (size_t i = 1; i < pulls.size(); ++i) {
+    EXPECT_EQ(*pulls[i][0], "ok") << i;
+    storedAfter += std::stoi(*pulls[i][1]);
+  }
+  EXPECT_EQ(storedBefore + storedAfter, 3) << "a session was stored twice or not at all";
 }
 
 // A kiosk that is away: each failed pull is recorded with its error and the next attempt
