@@ -48,6 +48,7 @@
 #include <fstream>
 #include <list>
 #include <mutex>
+#include <limits>
 #include <optional>
 #include <regex>
 #include <sstream>
@@ -573,7 +574,27 @@ void ApiServer::Impl::installRoutes() {
   route("GET", R"(/api/v1/sessions/([0-9]+)/samples)", [this](const Request& req, Response& res) {
     int64_t id = 0;
     if (!sessionIdOf(req, res, id)) return;
-    const auto samples = withStorage([&](Storage& s) { return api::sessionSamplesJson(s, id); });
+    int64_t afterFrame = std::numeric_limits<int64_t>::min();
+    int limit = api::kSamplesPageDefault;
+    for (const auto& [key, value] : req.params) {
+      int64_t number = 0;
+      if (key == "after_frame") {
+        if (value != "0" && !api::parseSessionId(value, number))
+          return sendError(res, 400, "bad parameter",
+                           "after_frame: expected a frame number (0 or more), got \"" + value + "\"");
+        afterFrame = number;
+      } else if (key == "limit") {
+        if (!api::parseSessionId(value, number) || number > api::kSamplesPageMax)
+          return sendError(res, 400, "bad parameter",
+                           "limit: expected an integer 1.." + std::to_string(api::kSamplesPageMax) +
+                               ", got \"" + value + "\"");
+        limit = static_cast<int>(number);
+      } else {
+        return sendError(res, 400, "bad parameter", "unknown parameter \"" + key + "\"");
+      }
+    }
+    const auto samples =
+        withStorage([&](Storage& s) { return api::sessionSamplesJson(s, id, afterFrame, limit); });
     if (!samples) return sendError(res, 404, "not found", "no session " + std::to_string(id));
     res.setContent(*samples, kJson);
   });

@@ -247,7 +247,8 @@ std::string changedSessionsJson(Storage& storage, int64_t changedAfter, int limi
       json{{"sessions", sessionList(storage, storage.sessionsChangedAfter(changedAfter, limit))}});
 }
 
-std::optional<std::string> sessionSamplesJson(Storage& storage, int64_t sessionId) {
+std::optional<std::string> sessionSamplesJson(Storage& storage, int64_t sessionId,
+                                              int64_t afterFrame, int limit) {
   const auto session = storage.session(sessionId);
   if (!session) return std::nullopt;
   json columns = {"frame", "device_time_s", "host_time_s"};
@@ -256,7 +257,8 @@ std::optional<std::string> sessionSamplesJson(Storage& storage, int64_t sessionI
       columns.push_back(std::string(marker) + "_" + field);
   for (int j = 0; j < 4; ++j) columns.push_back(std::string("truth_") + kJointNames[j] + "_deg");
   json rows = json::array();
-  for (const SampleRow& r : storage.samples(sessionId)) {
+  const std::vector<SampleRow> page = storage.samplesAfter(sessionId, afterFrame, limit);
+  for (const SampleRow& r : page) {
     json row = {r.frameNumber, r.deviceTime_s, r.hostTime_s};
     for (const MarkerObservation& m : r.markers) {
       for (double v : {m.u_px, m.v_px, m.position_m.x, m.position_m.y, m.position_m.z})
@@ -266,7 +268,11 @@ std::optional<std::string> sessionSamplesJson(Storage& storage, int64_t sessionI
     for (int j = 0; j < 4; ++j) row.push_back(r.truthDeg ? number((*r.truthDeg)[j]) : json(nullptr));
     rows.push_back(std::move(row));
   }
-  return dumpJson(json{{"session", sessionMeta(*session)}, {"columns", columns}, {"rows", rows}});
+  const json next = static_cast<int>(page.size()) == limit ? json(page.back().frameNumber) : json(nullptr);
+  return dumpJson(json{{"session", sessionMeta(*session)},
+                       {"columns", columns},
+                       {"rows", rows},
+                       {"next_after_frame", next}});
 }
 
 std::optional<std::string> sessionDetailJson(Storage& storage, int64_t sessionId) {

@@ -31,10 +31,17 @@ std::string sessionsJson(Storage& storage, double sinceUnix_s, int limit);
 /// change order, each as in sessionsJson (the hub's pull feed).
 std::string changedSessionsJson(Storage& storage, int64_t changedAfter, int limit);
 
-/// GET /api/v1/sessions/{id}/samples: the captured samples as rows under named columns
-/// (frame, times, per marker image position, camera-frame position and tracker state, the
-/// simulator's truth). nullopt when the session does not exist.
-std::optional<std::string> sessionSamplesJson(Storage& storage, int64_t sessionId);
+/// Samples per page of GET /api/v1/sessions/{id}/samples: its default and largest limit.
+inline constexpr int kSamplesPageDefault = 10000;
+inline constexpr int kSamplesPageMax = 50000;
+
+/// GET /api/v1/sessions/{id}/samples: at most `limit` captured samples after frame
+/// afterFrame, as rows under named columns (frame, times, per marker image position,
+/// camera-frame position and tracker state, the simulator's truth), and next_after_frame:
+/// the last row's frame when the page is full (ask again from there), else null. nullopt when
+/// the session does not exist.
+std::optional<std::string> sessionSamplesJson(Storage& storage, int64_t sessionId,
+                                              int64_t afterFrame, int limit);
 
 /// GET /api/v1/sessions/{id}: metadata, report, per-joint summary (range of motion and peak
 /// velocity, as the job stored them) and the series the dashboard plots (angles and the hand's path). nullopt when

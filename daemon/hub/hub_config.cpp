@@ -95,6 +95,7 @@ void readHubConfig(const toml::table& root, const std::string& file, HubConfig& 
   hub.number("backoff_max_s", c.backoffMax_s, 0.1, 7 * 86400);
   hub.number("request_timeout_s", c.requestTimeout_s, 0.5, 3600);
   hub.integer("page_size", c.pageSize, 1, 1000);
+  hub.integer("samples_page_size", c.samplesPageSize, 1, 50000);
   hub.string("log_level", c.logLevel, {"error", "warning", "info", "debug"});
   hub.string("metrics_listen", c.metricsListen);
   hub.rejectUnknown();

@@ -147,15 +147,29 @@ PulledSession::Result resultFrom(const json& detail, const json& metrics) {
 
 // Fetches what the hub lacks of one listed session; false when the kiosk no longer has it.
 bool fetchSession(KioskClient& client, HubDatabase& database, const json& entry,
-                  PulledSession& out) {
+                  int samplesPageSize, PulledSession& out) {
   out.info = sessionFrom(entry);
   const std::string base = "/api/v1/sessions/" + std::to_string(out.info.id);
   bool gone = false;
   if (out.info.state != SessionState::Recording &&
       database.storedSampleCount(out.info.uid) != std::optional<int64_t>(out.info.sampleCount)) {
-    const json samples = getJson(client, base + "/samples", true, gone);
-    if (gone) return false;
-    out.samples = samplesFrom(samples);
+    // In pages of samplesPageSize, each from the frame after the previous page's last.
+    out.samples.emplace();
+    std::string after;
+    for (;;) {
+      const json page = getJson(client,
+                                base + "/samples?limit=" + std::to_string(samplesPageSize) +
+                                    (after.empty() ? "" : "&after_frame=" + after),
+                                true, gone);
+      if (gone) return false;
+      const std::vector<SampleRow> rows = samplesFrom(page);
+      out.samples->insert(out.samples->end(), rows.begin(), rows.end());
+      const json next = page.value("next_after_frame", json(nullptr));
+      if (next.is_null()) break;
+      if (rows.empty() || !next.is_number_integer() || next.get<int64_t>() != rows.back().frameNumber)
+        throw BadAnswer("samples: next_after_frame is not the page's last frame");
+      after = std::to_string(next.get<int64_t>());
+    }
   }
   if (out.info.state == SessionState::Done) {
     const json detail = getJson(client, base, true, gone);
@@ -210,7 +224,7 @@ PullOutcome pullKiosk(HubDatabase& database, const HubConfig& config, const HubK
           break;
         }
         PulledSession session;
-        if (!fetchSession(client, database, entry, session)) {
+        if (!fetchSession(client, database, entry, config.samplesPageSize, session)) {
           logInfo("hub: %s: session %lld went away during the pull (deleted on the kiosk)",
                   kiosk.name.c_str(), static_cast<long long>(session.info.id));
           continue;

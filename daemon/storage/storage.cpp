@@ -549,6 +549,14 @@ std::vector<SampleRow> Storage::samples(int64_t sessionId) {
       "read samples", readSample);
 }
 
+std::vector<SampleRow> Storage::samplesAfter(int64_t sessionId, int64_t afterFrame, int limit) {
+  sqlite3_stmt* stmt = impl_->prepareWith(
+      "SELECT * FROM samples WHERE session_id = ? AND frame > ? ORDER BY frame LIMIT ?", sessionId);
+  sqlite3_bind_int64(stmt, 2, afterFrame);
+  sqlite3_bind_int(stmt, 3, limit);
+  return impl_->allRows(stmt, "read samples", readSample);
+}
+
 int64_t Storage::sampleCount(int64_t sessionId) {
   sqlite3_stmt* stmt =
       impl_->prepareWith("SELECT count(*) FROM samples WHERE session_id = ?", sessionId);

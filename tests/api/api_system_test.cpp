@@ -443,6 +443,27 @@ TEST_F(ApiSystem, ChangeFeedAndSamplesForAPullerAndBodylessPosts) {
     EXPECT_EQ(row[24].get<double>(), (*stored[i].truthDeg)[3]);
   }
 
+  EXPECT_TRUE(samples["next_after_frame"].is_null());  // the default page holds them all
+  // In pages: each from the frame after the previous page's last, together the same rows.
+  json paged = json::array();
+  std::string afterFrame;
+  for (int page = 0; page < 100; ++page) {
+    const json p = body(cli_->Get("/api/v1/sessions/" + std::to_string(second) + "/samples?limit=7" +
+                                  (afterFrame.empty() ? "" : "&after_frame=" + afterFrame)));
+    ASSERT_LE(p["rows"].size(), 7u);
+    for (const json& row : p["rows"]) paged.push_back(row);
+    if (p["next_after_frame"].is_null()) break;
+    EXPECT_EQ(p["rows"].size(), 7u);
+    EXPECT_EQ(p["next_after_frame"], p["rows"].back()[0]);
+    afterFrame = std::to_string(p["next_after_frame"].get<int64_t>());
+  }
+  EXPECT_EQ(paged, samples["rows"]);
+  const std::string base = "/api/v1/sessions/" + std::to_string(second) + "/samples";
+  expectError(cli_->Get(base + "?limit=0"), 400, "limit 0");
+  expectError(cli_->Get(base + "?limit=50001"), 400, "limit above the page maximum");
+  expectError(cli_->Get(base + "?after_frame=-1"), 400, "negative frame");
+  expectError(cli_->Get(base + "?page=2"), 400, "unknown parameter");
+
   expectError(cli_->Get("/api/v1/sessions?changed_after=-1"), 400, "negative cursor");
   expectError(cli_->Get("/api/v1/sessions?changed_after=x"), 400, "cursor x");
   expectError(cli_->Get("/api/v1/sessions?changed_after=1&since=2026-01-01"), 400, "both");

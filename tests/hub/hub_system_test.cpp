@@ -146,7 +146,7 @@ void recordOneAfterAnother(Kiosk& k, int count) {
 }  // namespace
 
 // Three kiosks, one session each: after one pull every session is in the hub once with the
-// kiosk's own rows; a second pull stores nothing and changes nothing; a session processed
+// kiosk's own rows (its samples fetched in pages of 7); a second pull stores nothing and changes nothing; a session processed
 // again on its kiosk is stored again in place.
 TEST(HubSystem, EverySessionOfThreeKiosksAppearsOnceWithTheKiosksOwnNumbers) {
   ARMCAP_REQUIRE_TEST_POSTGRES(server);
@@ -156,6 +156,7 @@ TEST(HubSystem, EverySessionOfThreeKiosksAppearsOnceWithTheKiosksOwnNumbers) {
   recordOnEach({&a, &b, &c}, 1.5);
 
   HubProcess hub(db);
+  hub.hubSettings += "samples_page_size = 7\n";  // each session's samples in several pages
   hub.writeConfig({&a, &b, &c});
   std::string out, err;
   ASSERT_EQ(hub.once(out, err), 0) << out << err;

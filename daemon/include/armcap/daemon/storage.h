@@ -239,6 +239,9 @@ class Storage {
   // Samples: one transaction per call.
   void insertSamples(int64_t sessionId, const std::vector<SampleRow>& rows);
   std::vector<SampleRow> samples(int64_t sessionId);
+  /// At most `limit` samples with a frame number above afterFrame, in frame order: one page
+  /// of a long session (GET /api/v1/sessions/{id}/samples?after_frame=&limit=).
+  std::vector<SampleRow> samplesAfter(int64_t sessionId, int64_t afterFrame, int limit);
   int64_t sampleCount(int64_t sessionId);
 
   // Results (replaces an earlier result of the same session).

@@ -29,6 +29,7 @@ struct HubConfig {
   double backoffMax_s = 3600;       ///< ...doubling with each further failure, up to this
   double requestTimeout_s = 30;     ///< connect and read timeout of each request to a kiosk
   int pageSize = 100;               ///< sessions per list request (1..1000)
+  int samplesPageSize = 10000;      ///< samples per request of a session's samples (1..50000)
   std::string logLevel = "info";
   /// "IPV4:PORT" of the daemon's /metrics and /healthz (port 0 picks one, logged); "" = none.
   std::string metricsListen = "127.0.0.1:9810";
