@@ -244,7 +244,8 @@ std::string sessionsJson(Storage& storage, double sinceUnix_s, int limit) {
 
 std::string changedSessionsJson(Storage& storage, int64_t changedAfter, int limit) {
   return dumpJson(
-      json{{"sessions", sessionList(storage, storage.sessionsChangedAfter(changedAfter, limit))}});
+      json{{"database_id", storage.databaseId()},
+           {"sessions", sessionList(storage, storage.sessionsChangedAfter(changedAfter, limit))}});
 }
 
 std::optional<std::string> sessionSamplesJson(Storage& storage, int64_t sessionId,

@@ -241,7 +241,8 @@ HubKioskState HubDatabase::kioskState(const std::string& name) {
   const Result r = impl_->exec(
       "read kiosk " + name,
       "SELECT cursor, failures, coalesce(extract(epoch FROM next_attempt_at), 0),"
-      " coalesce(extract(epoch FROM last_success_at), 0), last_error FROM kiosks WHERE name = $1",
+      " coalesce(extract(epoch FROM last_success_at), 0), last_error, database_id"
+      " FROM kiosks WHERE name = $1",
       Params().text(name));
   if (r.rows() == 0) throw HubDatabaseError("hub database: no kiosk " + name);
   HubKioskState s;
@@ -250,7 +251,24 @@ HubKioskState HubDatabase::kioskState(const std::string& name) {
   s.nextAttemptUnix_s = r.real(0, 2);
   s.lastSuccessUnix_s = r.real(0, 3);
   s.lastError = r.text(0, 4);
+  s.databaseId = r.text(0, 5);
   return s;
+}
+
+void HubDatabase::setKioskDatabaseId(const std::string& name, const std::string& databaseId) {
+  impl_->exec("record the database of kiosk " + name,
+              "UPDATE kiosks SET database_id = $2 WHERE name = $1",
+              Params().text(name).text(databaseId));
+}
+
+void HubDatabase::restartKioskCursor(const std::string& name, int64_t pullId,
+                                     const std::string& databaseId) {
+  const std::string what = "restart the cursor of kiosk " + name;
+  impl_->transaction(what, [&] {
+    impl_->exec(what, "UPDATE kiosks SET cursor = 0, database_id = $2 WHERE name = $1",
+                Params().text(name).text(databaseId));
+    impl_->exec(what, "UPDATE pulls SET cursor_after = 0 WHERE id = $1", Params().integer(pullId));
+  });
 }
 
 bool HubDatabase::tryLockKiosk(const std::string& name) {

@@ -212,10 +212,28 @@ PullOutcome pullKiosk(HubDatabase& database, const HubConfig& config, const HubK
   const int64_t pullId = database.beginPull(kiosk.name, trigger, state.cursor);
   try {
     KioskClient client(kiosk, config.requestTimeout_s);
+    std::string databaseId = state.databaseId;
     for (bool more = true; more && !outcome.stopped;) {
       const json page = getJson(client, "/api/v1/sessions?changed_after=" +
                                             std::to_string(outcome.cursorAfter) +
                                             "&limit=" + std::to_string(config.pageSize));
+      // Change numbers count within one kiosk database: another one (the kiosk reinstalled)
+      // numbers from 1 again, and the cursor starts over under its identity.
+      const std::string answeredFrom = page.value("database_id", "");
+      if (!answeredFrom.empty() && answeredFrom != databaseId) {
+        if (databaseId.empty()) {
+          database.setKioskDatabaseId(kiosk.name, answeredFrom);
+        } else {
+          logWarning("hub: %s: the kiosk answers from another database (%s, was %s): a new "
+                     "installation; pulling it from the start",
+                     kiosk.name.c_str(), answeredFrom.c_str(), databaseId.c_str());
+          database.restartKioskCursor(kiosk.name, pullId, answeredFrom);
+          outcome.cursorAfter = 0;
+          databaseId = answeredFrom;
+          continue;
+        }
+        databaseId = answeredFrom;
+      }
       const json& sessions = page.at("sessions");
       more = static_cast<int>(sessions.size()) == config.pageSize;
       for (const json& entry : sessions) {

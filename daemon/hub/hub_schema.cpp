@@ -102,6 +102,12 @@ CREATE TABLE pulls(
   error text NOT NULL DEFAULT '');
 CREATE INDEX pulls_by_kiosk ON pulls(kiosk, id);
 )sql",
+    // 1 -> 2: the identity of the kiosk database a cursor counts in (its change feed's
+    // database_id): a kiosk reinstalled with a new database numbers its changes from 1 again,
+    // and a cursor from the old one would skip them. '' = not known yet.
+    R"sql(
+ALTER TABLE kiosks ADD COLUMN database_id text NOT NULL DEFAULT '';
+)sql",
 };
 const int kHubSchemaVersion = sizeof kHubMigrations / sizeof kHubMigrations[0];
 

@@ -351,6 +351,8 @@ void Storage::setSetting(const std::string& key, const std::string& value) {
   impl_->run(stmt, "write setting");
 }
 
+std::string Storage::databaseId() { return setting("database_id").value_or(""); }
+
 std::optional<std::string> Storage::setting(const std::string& key) {
   sqlite3_stmt* stmt = impl_->prepare("SELECT value FROM settings WHERE key = ?");
   bindText(stmt, 1, key);

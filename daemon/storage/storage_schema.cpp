@@ -283,6 +283,15 @@ CREATE TRIGGER session_result_stored AFTER INSERT ON reports BEGIN
   UPDATE sessions SET change_number = (SELECT last FROM change_counter) WHERE id = NEW.session_id;
 END;
 )sql",
+    // 7 -> 8: the database's own identity, a random UUID made once: change numbers count
+    // within one database, so a puller whose kiosk was reinstalled (a new file, numbers from
+    // 1 again) sees a new identity and starts from 0 instead of skipping the new sessions.
+    R"sql(
+INSERT INTO settings(key, value) VALUES('database_id', lower(
+    hex(randomblob(4)) || '-' || hex(randomblob(2)) || '-4' || substr(hex(randomblob(2)), 2) ||
+    '-' || substr('89ab', 1 + abs(random() % 4), 1) || substr(hex(randomblob(2)), 2) || '-' ||
+    hex(randomblob(6))));
+)sql",
 };
 const int kSchemaVersion = sizeof kMigrations / sizeof kMigrations[0];
 

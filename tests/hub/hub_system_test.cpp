@@ -325,6 +325,45 @@ TEST(HubSystem, PostgresRestartMidPullLosesAndDuplicatesNothingAndTheHubReconnec
   EXPECT_EQ(storedBefore + storedAfter, 3) << "a session was stored twice or not at all";
 }
 
+// A kiosk reinstalled with a new database numbers its changes from 1 again: the hub sees
+// another database_id in the feed, starts that kiosk's cursor over and stores the new
+// sessions beside the old ones; with the old cursor they would all have been skipped.
+TEST(HubSystem, AReinstalledKioskIsPulledFromTheStartOfItsNewDatabase) {
+  ARMCAP_REQUIRE_TEST_POSTGRES(server);
+  const std::string db = freshDatabase(server, "hub_reinstalled");
+  Kiosk k("k");
+  ASSERT_TRUE(k.start()) << k.daemon().log();
+  ASSERT_NO_FATAL_FAILURE(recordOneAfterAnother(k, 2));
+  HubProcess hub(db);
+  hub.writeConfig({&k});
+  std::string out, err;
+  ASSERT_EQ(hub.once(out, err), 0) << out << err;
+  const std::string firstId = queryValue(db, "SELECT database_id FROM kiosks WHERE name = 'k'");
+  EXPECT_EQ(firstId, Storage(k.databasePath()).databaseId());
+  const int64_t oldCursor = std::stoll(queryValue(db, "SELECT cursor FROM kiosks WHERE name = 'k'"));
+  EXPECT_GE(oldCursor, 4);  // two sessions, each changed at least twice
+
+  k.stop();
+  for (const char* suffix : {"", "-wal", "-shm"}) std::filesystem::remove(k.databasePath() + suffix);
+  ASSERT_TRUE(k.start()) << k.daemon().log();
+  ASSERT_NO_FATAL_FAILURE(recordOneAfterAnother(k, 1));
+  const std::string secondId = Storage(k.databasePath()).databaseId();
+  EXPECT_NE(secondId, firstId);
+  ASSERT_EQ(hub.once(out, err), 0) << out << err;
+  EXPECT_NE(out.find("kiosk k: ok, 1 sessions stored, cursor " + std::to_string(oldCursor) + " -> "),
+            std::string::npos) << out;
+  EXPECT_NE(err.find("answers from another database"), std::string::npos) << err;
+  EXPECT_EQ(queryValue(db, "SELECT count(*) FROM sessions WHERE kiosk = 'k'"), "3");
+  EXPECT_EQ(queryValue(db, "SELECT database_id FROM kiosks WHERE name = 'k'"), secondId);
+  const int64_t newCursor = std::stoll(queryValue(db, "SELECT cursor FROM kiosks WHERE name = 'k'"));
+  EXPECT_LT(newCursor, oldCursor);  // counts in the new database now
+  EXPECT_EQ(newCursor, Storage(k.databasePath()).sessions(0, 10).front().changeNumber);
+  // Both kiosk ids 1 (one per database), each session once under its own uid.
+  EXPECT_EQ(queryValue(db, "SELECT count(*) FROM sessions WHERE kiosk_session_id = 1"), "2");
+  ASSERT_EQ(hub.once(out, err), 0) << out << err;
+  EXPECT_NE(out.find("kiosk k: ok, 0 sessions stored"), std::string::npos) << out;
+}
+
 // A kiosk that is away: each failed pull is recorded with its error and the next attempt
 // waits twice as long (0.2, 0.4, 0.8 s, capped at 0.8 s), the other kiosk is pulled
 // meanwhile; back on the same port with a session more, it catches up on its own schedule and

@@ -217,6 +217,9 @@ class Storage {
   std::optional<SubjectRow> subject(int64_t id);
   void setSetting(const std::string& key, const std::string& value);
   std::optional<std::string> setting(const std::string& key);
+  /// This database's identity (a UUID made once, when the file was created or migrated to
+  /// schema 8): change numbers are only comparable under the same identity.
+  std::string databaseId();
 
   // Sessions.
   int64_t createSession(int64_t subjectId, const std::string& camera, double startedUnix_s);

@@ -34,6 +34,7 @@ struct HubKioskState {
   double nextAttemptUnix_s = 0;  ///< no scheduled pull before this (backoff); 0 = any time
   double lastSuccessUnix_s = 0;  ///< end of the last pull that succeeded; 0 = never
   std::string lastError;         ///< of the last failed pull; "" after a success
+  std::string databaseId;        ///< the kiosk database the cursor counts in; "" = not known
 };
 
 /// One session as pulled from its kiosk, stored under its uid.
@@ -105,6 +106,12 @@ class HubDatabase {
   /// Adds the kiosk or updates its patient label and URL (the cursor stays).
   void registerKiosk(const HubKiosk& kiosk);
   HubKioskState kioskState(const std::string& name);
+
+  /// The kiosk's database identity as its change feed gives it, the first time it is seen.
+  void setKioskDatabaseId(const std::string& name, const std::string& databaseId);
+  /// The kiosk answers from another database than the cursor's (reinstalled): the cursor
+  /// goes back to 0 under the new identity, and so does the pull record's cursor_after.
+  void restartKioskCursor(const std::string& name, int64_t pullId, const std::string& databaseId);
 
   /// A lock on pulling the kiosk for this connection (PostgreSQL advisory lock): false while
   /// another hub process pulls it. Released by unlockKiosk() or when the connection ends
