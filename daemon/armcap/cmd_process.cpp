@@ -95,9 +95,12 @@ int runProcess(int argc, char** argv) {
       std::printf("%zu frames at %.1f Hz; ", m.frames, m.measuredRate_Hz());
       for (int i = 0; i < algo::kMarkerCount; ++i) {
         const double n = m.frames > 0 ? double(m.frames) : 1.0;
-        std::printf("%s %.0f%% found%s", algo::kMarkerNames[i],
-                    100 * (m.markers[i].detected + m.markers[i].tracked) / n,
-                    i + 1 < algo::kMarkerCount ? ", " : "");
+        std::printf("%s %.0f%% found", algo::kMarkerNames[i],
+                    100 * (m.markers[i].detected + m.markers[i].tracked) / n);
+        // A marker that leaves the image: the camera does not see the whole reach.
+        if (m.markers[i].outOfView > 0)
+          std::printf(" (%.0f%% out of view)", 100 * m.markers[i].outOfView / n);
+        if (i + 1 < algo::kMarkerCount) std::printf(", ");
       }
       std::printf("; mounting: %s", m.bodyFromCameraSource.c_str());
       const std::optional<daemon::GravityMeasurement>& gravity = result.markerSettings.gravity;

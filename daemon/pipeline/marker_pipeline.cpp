@@ -94,6 +94,30 @@ double MarkerStageSummary::measuredRate_Hz() const {
   return (frames - 1) / (lastTime_s - firstTime_s);
 }
 
+namespace {
+
+// Whether quad lies within one of its own sides of the border of a width x height image.
+bool nearImageBorder(const algo::MarkerQuad& quad, int width, int height) {
+  double u0 = quad[0].u, u1 = quad[0].u, v0 = quad[0].v, v1 = quad[0].v;
+  for (const algo::Pixel& p : quad) {
+    u0 = std::min(u0, p.u);
+    u1 = std::max(u1, p.u);
+    v0 = std::min(v0, p.v);
+    v1 = std::max(v1, p.v);
+  }
+  const double side = std::max(u1 - u0, v1 - v0);
+  return u0 < side || v0 < side || width - u1 < side || height - v1 < side;
+}
+
+}  // namespace
+
+// One marker's current run of lost frames, for MarkerStageCounts::outOfView.
+struct LostRun {
+  std::size_t frames = 0;     // lost frames in the run so far
+  bool startsAtEdge = false;  // seen near the border just before it
+  bool lastSeenAtEdge = false;
+};
+
 struct MarkerPipeline::State {
   hal::CameraInfo camera;
   MarkerPipelineSettings settings;
@@ -101,6 +125,8 @@ struct MarkerPipeline::State {
   algo::MarkerTracker tracker;
   MarkerStageSummary summary;
   std::vector<double> intervals_s;
+  std::array<LostRun, 3> lostRuns;
+  std::array<std::size_t, 3> outOfViewClosed{};  // in runs that have ended
 
   State(const hal::CameraInfo& c, const MarkerPipelineSettings& s)
       : camera(c), settings(s), tracker(s.tracker) {}
@@ -177,8 +203,14 @@ MarkerSample MarkerPipeline::process(const hal::Frame& frame) {
         break;
       case algo::MarkerState::Lost:
         ++counts.lost;
+        if (st.lostRuns[i].frames++ == 0) st.lostRuns[i].startsAtEdge = st.lostRuns[i].lastSeenAtEdge;
         continue;
     }
+    LostRun& run = st.lostRuns[i];
+    run.lastSeenAtEdge = nearImageBorder(obs.corners, frame.width, frame.height);
+    if (run.frames > 0 && (run.startsAtEdge || run.lastSeenAtEdge))
+      st.outOfViewClosed[i] += run.frames;
+    run.frames = 0;
     sample.centre_px[i] = obs.centre;
     // A blob position keeps the track (the next frames' search) but is too coarse for the
     // IK (a median 8-14 mm off at 400 deg/s, with tails of centimetres, in
@@ -212,6 +244,10 @@ MarkerSample MarkerPipeline::process(const hal::Frame& frame) {
 
 const MarkerStageSummary& MarkerPipeline::summary() const {
   State& st = *state_;
+  for (int i = 0; i < algo::kMarkerCount; ++i) {
+    const LostRun& run = st.lostRuns[i];
+    st.summary.markers[i].outOfView = st.outOfViewClosed[i] + (run.startsAtEdge ? run.frames : 0);
+  }
   if (!st.intervals_s.empty()) {
     std::vector<double> copy = st.intervals_s;
     std::nth_element(copy.begin(), copy.begin() + copy.size() / 2, copy.end());

@@ -471,6 +471,7 @@ std::string trackingReportJson(const ProcessResult& r) {
                   {"tracked", c.tracked / n},
                   {"tracked_by_blob", c.byBlob / n},
                   {"lost", c.lost / n},
+                  {"out_of_view", c.outOfView / n},
                   {"no_depth", c.noDepth / n},
                   {"missing_3d", c.missing3d / n}};
     if (i < static_cast<int>(t.gapFill.size())) {

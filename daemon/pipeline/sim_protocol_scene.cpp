@@ -63,6 +63,50 @@ std::vector<uint8_t> arucoCells(int id) {
   return std::vector<uint8_t>(image.datastart, image.dataend);
 }
 
+// The paper's placement (pelvis height, 1.5 m away) has the camera tilted up this much.
+constexpr double kPaperTilt_deg = 15;
+
+// Where an installer puts a camera tilted by mount.tilt_deg (README's install guide: the whole
+// reach in view): at the height that keeps the protocol's reach (the shoulder, elbow and hand
+// markers over the whole trajectory) where the paper's placement has it in the view, so
+// that the middle of its vertical extent, as an elevation angle from the camera, sits as
+// far from the optical axis as at pelvis height tilted up 15 deg. A steeper tilt lowers the
+// camera, a flatter one raises it; at 15 deg it is the pelvis height itself. Right-arm body
+// coordinates (the scene is mirrored for a left arm), roll neglected.
+double installedCameraHeight(const algo::ProtocolTrajectory& trajectory,
+                             const algo::ArmLengths& arm, const SimMounting& mount,
+                             double pelvisHeight_m) {
+  std::vector<Vec3> points{Vec3{0, 0, 0}};
+  for (double t = 0; t <= trajectory.duration_s() + 1e-9; t += 0.05) {
+    const algo::ArmPoints p =
+        algo::forwardKinematics(trajectory.anglesAt(t), arm, algo::Side::Right);
+    points.push_back(p.elbow);
+    points.push_back(p.hand);
+  }
+  const double turn = algo::deg2rad(mount.turn_deg);
+  const Vec3 look{std::sin(turn), 0, -std::cos(turn)};  // horizontal, towards the subject
+  // Elevation of the middle of the reach's vertical extent seen from height h, radians.
+  auto middle = [&](double h) {
+    const Vec3 camera{mount.forward_m, h, mount.distance_m};
+    double low = 10, high = -10;
+    for (const Vec3& p : points) {
+      const Vec3 d = sub(p, camera);
+      const double e = std::atan2(d.y, d.x * look.x + d.z * look.z);
+      low = std::min(low, e);
+      high = std::max(high, e);
+    }
+    return 0.5 * (low + high);
+  };
+  const double target = middle(pelvisHeight_m) + algo::deg2rad(mount.tilt_deg - kPaperTilt_deg);
+  if (middle(pelvisHeight_m) == target) return pelvisHeight_m;
+  double below = pelvisHeight_m - 2.0, above = pelvisHeight_m + 2.0;  // middle() falls with h
+  for (int i = 0; i < 60; ++i) {
+    const double h = 0.5 * (below + above);
+    (middle(h) > target ? below : above) = h;
+  }
+  return 0.5 * (below + above);
+}
+
 }  // namespace
 
 int markerIdFromName(const std::string& name) {
@@ -115,7 +159,9 @@ ProtocolScene::ProtocolScene(const ProtocolSceneSettings& settings) : settings_(
                                                      : Mat3{-1, 0, 0, 0, -1, 0, 0, 0, 1};
   bodyFromCamera_ = mul(mul(rotY(-turn), r0), mul(rx, rotZ(roll)));
   const double h = subject_.height_m;
-  const double height = std::isnan(mount.height_m) ? -0.288 * h : mount.height_m;
+  const double height = std::isnan(mount.height_m)
+                            ? installedCameraHeight(trajectory_, subject_.arm, mount, -0.288 * h)
+                            : mount.height_m;
   cameraCentre_ = {mount.forward_m, height, sign * mount.distance_m};
 
   // The room: floor, wall, chair.

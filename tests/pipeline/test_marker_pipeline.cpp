@@ -104,6 +104,67 @@ TEST(MarkerPipelineSim, LocatesMarkersAndRobustPlaneDepthBeatsThePaperRule) {
   EXPECT_LT(planeSum, 0.8 * paperSum);
 }
 
+// Runs 2 s of subject 1 at rest and starting the first reach, camera tilted up 20 deg, at
+// heightAboveShoulder_m (NaN: where the scene's installer puts it): the marker stage's hand
+// counts, and how many frames the true hand marker is not wholly inside the image.
+struct HandView {
+  daemon::MarkerStageCounts hand;
+  int frames = 0;
+  int handOutside = 0;
+};
+
+HandView handViewAtTilt20(double heightAboveShoulder_m) {
+  daemon::SimCameraSettings sim;
+  sim.seed = 3;
+  sim.mounting.tilt_deg = 20;
+  sim.mounting.height_m = heightAboveShoulder_m;
+  const std::shared_ptr<daemon::ProtocolScene> scene = daemon::makeProtocolScene(sim);
+  hal::CameraSimSettings cameraSettings;
+  cameraSettings.scene = scene;
+  cameraSettings.seed = sim.seed;
+  cameraSettings.duration_s = 2.0;
+  hal::CameraSim camera(cameraSettings);
+  HandView view;
+  if (!camera.open().isOk() || !camera.start().isOk()) return view;
+  daemon::MarkerPipeline pipeline(camera.info(), daemon::MarkerPipelineSettings{});
+  const hal::Intrinsics& k = camera.info().intrinsics;
+  hal::Frame frame;
+  while (camera.read(frame, 1000) == hal::ReadStatus::Frame) {
+    pipeline.process(frame);
+    ++view.frames;
+    const Vec3 hand = scene->truthAt(camera.lastSceneTime_s()).hand;
+    const double u = k.fx * hand.x / hand.z + k.cx, v = k.fy * hand.y / hand.z + k.cy;
+    const double half = 0.5 * 0.05 * k.fx / hand.z;  // half the 50 mm marker, px
+    if (u < half || v < half || u > k.width - half || v > k.height - half) ++view.handOutside;
+  }
+  view.hand = pipeline.summary().markers[algo::kHand];
+  return view;
+}
+
+TEST(MarkerPipelineSim, HandLeavingTheViewIsCountedOutOfView) {
+  // At pelvis height (0.288 H below the shoulder, the paper's placement for a 15 deg tilt)
+  // the resting hand is below the image's bottom edge; where the installer puts the camera
+  // for 20 deg (about 0.15 m lower) the whole reach is in view.
+  const double pelvis_m = -0.288 * algo::makeSubject(1, algo::Side::Right).height_m;
+  const HandView low = handViewAtTilt20(pelvis_m);
+  const HandView placed = handViewAtTilt20(algo::kNaN);
+  std::printf("pelvis height: %d frames, hand outside %d, lost %zu, out of view %zu; installed: "
+              "hand outside %d, lost %zu, out of view %zu\n",
+              low.frames, low.handOutside, low.hand.lost, low.hand.outOfView, placed.handOutside,
+              placed.hand.lost, placed.hand.outOfView);
+  ASSERT_GT(low.frames, 40);
+  EXPECT_GT(low.handOutside, low.frames / 3);
+  // Every frame the hand is outside is lost, and counted out of view; a few more around
+  // them (the marker partly cut by the edge) may be.
+  EXPECT_GE(low.hand.outOfView, std::size_t(low.handOutside));
+  EXPECT_LE(low.hand.outOfView, low.hand.lost);
+  // Measured (seed 3): pelvis height 57 frames, the hand outside 42, lost and out of view 53;
+  // installed: outside 0, lost 8 (hand lost in the image, away from its border), out of view 0.
+  EXPECT_EQ(placed.handOutside, 0);
+  EXPECT_EQ(placed.hand.outOfView, 0u);
+  EXPECT_LT(placed.hand.lost, std::size_t(placed.frames / 4));
+}
+
 TEST(MarkerPipelineSim, WrongFrameSizeIsRejected) {
   hal::CameraInfo info;
   daemon::MarkerPipeline pipeline(info, daemon::MarkerPipelineSettings{});

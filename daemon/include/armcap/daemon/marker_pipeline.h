@@ -66,6 +66,10 @@ struct MarkerStageCounts {
   std::size_t lost = 0;
   std::size_t noDepth = 0;    ///< located in the image but no usable depth: missing in 3D
   std::size_t missing3d = 0;  ///< no 3D position (lost or no depth)
+  /// Of lost: in a run of lost frames next to which (before or after) the marker was seen
+  /// within one marker side of the image's border: it left the camera's view (or was lost at
+  /// its edge), which a camera placed to see the whole reach avoids.
+  std::size_t outOfView = 0;
 };
 
 /// What the stage did, for report.json.

@@ -13,8 +13,10 @@
 //  - trunk, head, the other arm, thighs and shanks, a chair, the floor and a wall behind.
 // The camera (default mounting): at pelvis height, 1.5 m to the side of the moving arm,
 // 0.15 m ahead of the shoulder, tilted up 15 deg (a Kinect's motor allows 27) so that both
-// the resting hand and the overhead reach stay in view, optionally turned about the vertical
-// and rolled about its optical axis:
+// the resting hand and the overhead reach stay in view; tilted otherwise, it stands where an
+// installer keeping the whole reach in view puts it (SimMounting::height_m): lower for a
+// steeper tilt, higher for a flatter one. Optionally turned about the vertical and rolled
+// about its optical axis:
 //   right arm: body_from_camera = Ry(-turn) R0 Rx(tilt) Rz(roll), R0 = diag(1, -1, -1)
 //   left arm:  body_from_camera = Ry(+turn) R0 Rx(tilt) Rz(-roll), R0 = diag(-1, -1, 1)
 // (Rx, Ry, Rz right-handed rotations about x, y, z; Ry about the vertical Y of B), so that a
@@ -48,8 +50,12 @@ struct SimMounting {
                             ///< the subject faces (+X of B); -30..30
   double roll_deg = 0;      ///< about the optical axis: > 0 lowers the camera's side towards
                             ///< where the subject faces; -15..15
-  /// Camera height relative to the shoulder marker; NaN = the seated subject's pelvis
-  /// (hip joint, 0.288 H below the acromion), as in the paper.
+  /// Camera height relative to the shoulder marker. NaN = where an installer puts it for
+  /// tilt_deg: the height keeping the protocol's reach (the three markers over the whole
+  /// trajectory) where the paper's placement, at the seated subject's pelvis (hip joint,
+  /// 0.288 H below the acromion) tilted up 15 deg, has it in the view; at 15 deg the pelvis
+  /// height itself, about 0.1 m lower for 20 deg, 0.1 m higher for 10 (camera_in_body_m of
+  /// truth_mounting.json says where it is).
   double height_m = algo::kNaN;
 };
 
