@@ -160,6 +160,10 @@ int runSimulate(int argc, char** argv) {
       ->check(CLI::Range(-27.0, 27.0));
   app.add_option("--distance", sim.mounting.distance_m, "camera to shoulder marker, metres")
       ->check(CLI::Range(0.6, 5.0));
+  app.add_option("--height", sim.mounting.height_m,
+                 "camera above the shoulder marker, metres (< 0: below; default: where the "
+                 "install guide puts it for the tilt, the whole reach in view)")
+      ->check(CLI::Range(-1.5, 1.5));
   app.add_option("--turn", sim.mounting.turn_deg,
                  "camera turned about the vertical, degrees (> 0: towards where the subject "
                  "faces)")

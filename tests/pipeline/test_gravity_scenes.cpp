@@ -243,10 +243,12 @@ TEST(GravityRoom, NothingPlanarInRangeIsNotFound) {
 }
 
 // The paper's scene (seated subject doing the protocol, chair, floor, wall behind) at the
-// tilts of an installation; gravity in the camera frame is R_BC^T (0, -1, 0). Measured
-// (4 images over 2 s, every depth flaw on): error 0.06 / 0.40 / 0.07 / 0.06 deg at tilt
-// 0 / 10 / 20 / 25; at 0 and 10 the floor shows and pins the roll too, from 20 on only the
-// wall is left (the seat is seen edge-on at the image's bottom) and the roll is the prior's.
+// tilts of an installation, the camera standing where the installer puts it for each
+// (SimMounting::height_m: at shoulder height for 0, 0.15 m above the pelvis for 10); gravity
+// in the camera frame is R_BC^T (0, -1, 0). Measured (4 images over 2 s, every depth flaw
+// on): error 0.51 / 0.04 / 0.07 / 0.07 deg at tilt 0 / 10 / 20 / 25; at 0 the floor shows
+// beyond the chair and pins the roll too, from 10 on the wall hides it (and the seat is seen
+// edge-on at the image's bottom): only the wall is left and the roll is the prior's.
 // The simulated camera has no roll, so the roll's 0 is right here by construction: the
 // GravityRoom tests roll the camera.
 TEST(GravityPaperScene, TiltIsMeasuredAtEveryInstallationTilt) {
@@ -263,7 +265,7 @@ TEST(GravityPaperScene, TiltIsMeasuredAtEveryInstallationTilt) {
     std::snprintf(label, sizeof label, "paper scene, tilt %.0f deg", tilt);
     print(label, e, truth);
     ASSERT_TRUE(e.tiltMeasured()) << label << ": " << e.reason;
-    EXPECT_EQ(e.rollMeasured(), tilt <= 10) << label << ": " << e.reason;
+    EXPECT_EQ(e.rollMeasured(), tilt == 0) << label << ": " << e.reason;
     EXPECT_LT(angle_deg(e.down, truth), 0.8) << label;
     EXPECT_NEAR(e.tilt_deg, tilt, 0.8) << label;
     EXPECT_LT(e.tiltUncertainty_deg, 1.5) << label;

@@ -263,6 +263,9 @@ TEST(ProcessMounting, WithoutBodyFromCameraGravityFromTheDepthPlanesGivesTheTrue
   EXPECT_EQ(trueReport["tracking"]["mounting"]["source"], "camera.json");
   EXPECT_EQ(trueReport["tracking"]["mounting"]["status"], "calibrated");
   EXPECT_FALSE(trueReport["tracking"]["mounting"].contains("gravity"));
+  // The camera stands where the install guide puts it for 20 deg: the whole reach in view.
+  for (const char* marker : {"shoulder", "elbow", "hand"})
+    EXPECT_EQ(trueReport["tracking"]["markers"][marker]["out_of_view"], 0.0) << marker;
 
   nlohmann::json camera = readJson(work / "rec/camera.json");
   ASSERT_TRUE(camera.contains("body_from_camera"));

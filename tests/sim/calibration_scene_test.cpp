@@ -323,9 +323,11 @@ TEST(CalibrationScene, BadCasesLookAsTheyShould) {
     for (int id = 10; id <= 13; ++id) EXPECT_EQ(d.count(id), 1) << "id " << id;
     EXPECT_EQ(d.count(14) + d.count(15), 0);
   }
-  {  // Tilted up 25 deg (the overhead reach): the bottom row is cut by the image's edge.
+  {  // Tilted up 25 deg at pelvis height (not lowered for the tilt as the install guide
+     // says): the bottom row is cut by the image's edge.
     daemon::ProtocolSceneSettings s = calibration();
     s.mounting.tilt_deg = 25;
+    s.mounting.height_m = -0.288 * algo::makeSubject(s.subject, s.side).height_m;
     const daemon::ProtocolScene scene(s);
     EXPECT_GT(project(inCamera(scene.sheets()[0], 0.0, 0.238), hal::Intrinsics{}).y, 480);
     EXPECT_LT(project(inCamera(scene.sheets()[0], 0.0, 0.154), hal::Intrinsics{}).y, 480);
