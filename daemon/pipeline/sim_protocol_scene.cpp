@@ -184,11 +184,12 @@ ProtocolScene::ProtocolScene(const ProtocolSceneSettings& settings) : settings_(
   const SimCalibrationSettings& c = *settings.calibration;
   for (size_t i = 0; i < c.sheets.size(); ++i) addSheet(c.sheets[i], i == 0 ? 0.0 : 0.23);
   if (c.cushion) {
-    // 12 cm high, 9 cm in front of the first sheet: from a camera a little above the seat it
-    // hides the bottom row (47..117 mm above the seat) and leaves the middle row in view.
+    // 10 cm high, 9 cm in front of the first sheet: from a camera at about the seat's
+    // height (pelvis height tilted up 15 deg, a little lower tilted more) it hides most of
+    // the bottom row (47..117 mm above the seat) and leaves the middle row in view.
     const double lateral = c.sheets.empty() ? 0.0 : c.sheets.front().lateral_m;
     w.boxes.push_back(
-        box({0.0, seatY + 0.06, midline + lateral + 0.09}, {0.17, 0.06, 0.05}, kCushion));
+        box({0.0, seatY + 0.05, midline + lateral + 0.09}, {0.17, 0.05, 0.05}, kCushion));
   }
 }
 

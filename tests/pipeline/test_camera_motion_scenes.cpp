@@ -96,6 +96,15 @@ struct Installation {
   }
 };
 
+// The installation's camera knocked to a new tilt, turn and roll about its own centre (the
+// scene would otherwise stand a camera of another tilt where the installer puts that one).
+daemon::ProtocolScene knocked(const Installation& at, double tilt, double turn, double roll) {
+  daemon::ProtocolSceneSettings s = sceneSettings(tilt, turn, roll, false);
+  s.side = at.calibration->settings().side;
+  s.mounting.height_m = at.calibration->cameraCentreInBody().y;
+  return daemon::ProtocolScene(s);
+}
+
 // A check as armcapd makes it: 6 consecutive frames at 30 Hz.
 algo::CameraRotation check(const Installation& at, const hal::SimScene& now, double start_s = 2.0,
                            uint64_t seed = 5) {
@@ -119,31 +128,31 @@ void expectRotation(const Installation& at, const daemon::ProtocolScene& now,
 }
 
 // The installation the README describes (tilt 20, turn 4), the subject sitting in the chair:
-// the angle of each knock that tilts or turns the camera within 0.4 deg (measured: 0.05,
-// 0.04, 0.04, 0.08, 0.05). The axis is less sure (the roll about the optical axis is
-// pinned only by the chair's few visible edges: up to 1.1 deg off here), and a knock that
+// the angle of each knock that tilts or turns the camera within 0.4 deg (measured: 0.03,
+// 0.04, 0.05, 0.13, 0.14). The axis is less sure (the roll about the optical axis is
+// pinned only by the chair's few visible edges: up to 1.8 deg off here), and a knock that
 // only rolls the camera is underestimated in this scene (3 deg read as 1.8): not asserted.
 TEST(CameraMotion, KnocksOfTheInstalledCameraAreMeasured) {
   const Installation at(20, 4);
   std::printf("unmoved:\n");
-  expectRotation(at, daemon::ProtocolScene(sceneSettings(20, 4, 0, false)), 0.4);
+  expectRotation(at, knocked(at, 20, 4, 0), 0.4);
   std::printf("tilt +5:\n");
-  expectRotation(at, daemon::ProtocolScene(sceneSettings(25, 4, 0, false)), 0.4);
+  expectRotation(at, knocked(at, 25, 4, 0), 0.4);
   std::printf("tilt -0.5:\n");
-  expectRotation(at, daemon::ProtocolScene(sceneSettings(19.5, 4, 0, false)), 0.4);
+  expectRotation(at, knocked(at, 19.5, 4, 0), 0.4);
   std::printf("turn +3:\n");
-  expectRotation(at, daemon::ProtocolScene(sceneSettings(20, 7, 0, false)), 0.4);
+  expectRotation(at, knocked(at, 20, 7, 0), 0.4);
   std::printf("tilt -8, turn -6:\n");
-  expectRotation(at, daemon::ProtocolScene(sceneSettings(12, -2, 0, false)), 0.4);
+  expectRotation(at, knocked(at, 12, -2, 0), 0.4);
 }
 
 // The camera level (tilt 0: the floor in view) and a left-arm installation.
 TEST(CameraMotion, OtherInstallations) {
   {
     const Installation at(0);
-    expectRotation(at, daemon::ProtocolScene(sceneSettings(0, 0, 0, false)), 0.1);
-    expectRotation(at, daemon::ProtocolScene(sceneSettings(5, 0, 0, false)), 0.1);
-    expectRotation(at, daemon::ProtocolScene(sceneSettings(0, 0, 3, false)),
+    expectRotation(at, knocked(at, 0, 0, 0), 0.1);
+    expectRotation(at, knocked(at, 5, 0, 0), 0.1);
+    expectRotation(at, knocked(at, 0, 0, 3),
                    0.1);  // the floor pins roll
   }
   daemon::ProtocolSceneSettings left = sceneSettings(15, 0, 0, true);
@@ -152,9 +161,7 @@ TEST(CameraMotion, OtherInstallations) {
   at.calibration = std::make_unique<daemon::ProtocolScene>(left);
   at.reference = algo::medianGrid(renderGrids(*at.calibration, 12, 0.05, 0.25, 11),
                                   sheetOutlines(*at.calibration));
-  left.calibration.reset();
-  left.mounting.turn_deg = 5;
-  expectRotation(at, daemon::ProtocolScene(left), 0.4);
+  expectRotation(at, knocked(at, 15, 5, 0), 0.4);
 }
 
 // A person crossing between camera and chair during the check: the unmoved camera stays
