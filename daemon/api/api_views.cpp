@@ -96,8 +96,10 @@ json sessionMeta(const SessionInfo& s) {
 
 json mountingStatusJson(const MountingStatus& m) {
   json out = {{"calibrated", m.calibrated},
+              {"kind", m.kind},
+              {"source", m.source},
               {"status", m.status},
-              {"measured_at", m.calibrated ? json(m.measuredAt) : json(nullptr)},
+              {"measured_at", m.measuredAt.empty() ? json(nullptr) : json(m.measuredAt)},
               {"tilt_deg", number(m.tilt_deg)},
               {"roll_deg", number(m.roll_deg)},
               {"yaw_deg", number(m.yaw_deg)},
@@ -116,6 +118,7 @@ json mountingStatusJson(const MountingStatus& m) {
                          {"moved_angle_deg", number(c.movedAngle_deg)},
                          {"moved_at", c.moved ? json(c.movedAt) : json(nullptr)},
                          {"last_angle_deg", number(c.lastAngle_deg)},
+                         {"last_gravity_change_deg", number(c.lastGravityChange_deg)},
                          {"last_checked_at", c.lastCheckedAt.empty() ? json(nullptr) : json(c.lastCheckedAt)},
                          {"last_reason", c.lastReason}};
   return out;

@@ -102,17 +102,17 @@ int runProcess(int argc, char** argv) {
           std::printf(" (%.0f%% out of view)", 100 * m.markers[i].outOfView / n);
         if (i + 1 < algo::kMarkerCount) std::printf(", ");
       }
-      std::printf("; mounting: %s", m.bodyFromCameraSource.c_str());
+      std::printf("; mounting: %s", m.mounting.source.c_str());
       const std::optional<daemon::GravityMeasurement>& gravity = result.markerSettings.gravity;
-      if (gravity && m.bodyFromCameraSource == gravity->source) {
+      if (gravity && m.mounting.kind == daemon::MountingKind::Gravity) {
         const algo::GravityEstimate& g = gravity->estimate;
         std::printf(" (tilt %.1f +- %.1f deg", g.tilt_deg, g.tiltUncertainty_deg);
         if (g.rollMeasured())
           std::printf(", roll %.1f +- %.1f deg)", g.roll_deg, g.rollUncertainty_deg);
         else
           std::printf(", roll not measured)");
-      } else if (!m.mountingCalibrated) {
-        std::printf(" (%s)", m.mountingStatus.c_str());
+      } else if (!m.mounting.calibrated()) {
+        std::printf(" (%s)", m.mounting.status().c_str());
       }
       std::printf("; %.1f s (tracking %.2f ms/frame); wrote %s\n", result.timings.total_s,
                   m.frames ? 1e3 * m.trackingTime_s / m.frames : 0.0, outDir.c_str());

@@ -138,7 +138,8 @@ void Appliance::Impl::loadMountings() {
             mounting->measuredAt.c_str(), mounting->estimate.angles.tilt_deg,
             mountingPath().c_str());
   else
-    logWarning("calibration: none in %s: sessions run on the default mounting (%s)",
+    logWarning("calibration: none in %s: sessions run on gravity measured while idle, until "
+               "then on the default mounting (%s)",
                mountingPath().c_str(), kMountingAssumed);
   applyMounting();
   loadCameraCheck();
@@ -150,6 +151,8 @@ void Appliance::Impl::applyMounting() {
   std::lock_guard<std::mutex> lock(settingsMutex);
   pipeline.markers.mounting.reset();
   pipeline.markers.mountingSource.clear();
+  // Gravity serves only a box without a calibration (chooseMounting's order).
+  pipeline.markers.gravity = mounting ? std::nullopt : gravity;
   if (!mounting) return;
   if (mounting->side != pipeline.markers.side) {
     logWarning("calibration: %s was measured for the %s arm, sessions are of the %s arm: "
@@ -162,15 +165,49 @@ void Appliance::Impl::applyMounting() {
   pipeline.markers.mountingSource = "mounting file " + mountingPath();
 }
 
+// A gravity measurement of the camera checks while not calibrated: sessions from now on
+// use it (the newest; one that found nothing leaves the previous one in use).
+void Appliance::Impl::keepGravity(const GravityMeasurement& measured) {
+  if (mounting) return;
+  const algo::GravityEstimate& e = measured.estimate;
+  if (!e.found()) {
+    logInfo("gravity: not measured (%s)%s", e.reason.c_str(),
+            gravity ? "; the previous measurement stays in use" : "");
+    return;
+  }
+  const bool first = !gravity || gravity->source != measured.source ||
+                     gravity->estimate.status != e.status;
+  gravity = measured;
+  gravityMeasuredAt = isoUtc(wallClockUnix());
+  applyMounting();
+  const std::string status = mountingStatusText(MountingKind::Gravity, e.status);
+  if (!first) return;
+  if (e.rollMeasured())
+    logInfo("gravity: %s, tilt %.1f +- %.1f deg, roll %.1f +- %.1f deg; sessions use it (%s)",
+            measured.source.c_str(), e.tilt_deg, e.tiltUncertainty_deg, e.roll_deg,
+            e.rollUncertainty_deg, status.c_str());
+  else
+    logInfo("gravity: %s, tilt %.1f +- %.1f deg, roll not measured; sessions use it (%s)",
+            measured.source.c_str(), e.tilt_deg, e.tiltUncertainty_deg, status.c_str());
+}
+
 std::string Appliance::Impl::sessionMountingJson(const MountingChoice& choice) const {
-  nlohmann::json j = {{"calibrated", choice.calibrated},
-                      {"status", choice.calibrated ? "calibrated" : kMountingAssumed},
+  nlohmann::json j = {{"calibrated", choice.calibrated()},
+                      {"kind", mountingKindName(choice.kind)},
+                      {"status", choice.status()},
                       {"source", choice.source},
                       {"measured_at", nullptr},
                       {"tilt_deg", nullptr},
                       {"camera_moved", false},
                       {"camera_check", cameraCheck.status}};
-  if (mounting && choice.source == "mounting file " + mountingPath()) {
+  if (choice.kind == MountingKind::Gravity && gravity) {
+    const algo::GravityEstimate& e = gravity->estimate;
+    j["measured_at"] = gravityMeasuredAt;
+    j["tilt_deg"] = numberOrNull(e.tiltMeasured() ? e.tilt_deg : std::nan(""));
+    j["roll_deg"] = numberOrNull(e.rollMeasured() ? e.roll_deg : std::nan(""));
+    j["tilt_uncertainty_deg"] = numberOrNull(e.tiltUncertainty_deg);
+  }
+  if (mounting && choice.kind == MountingKind::Calibration) {
     j["measured_at"] = mounting->measuredAt;
     j["tilt_deg"] = numberOrNull(mounting->estimate.angles.tilt_deg);
     // Recorded after the camera moved: kept, and every output says its angles rest on a
@@ -185,12 +222,30 @@ std::string Appliance::Impl::sessionMountingJson(const MountingChoice& choice) c
   return j.dump();
 }
 
-MountingStatus Appliance::Impl::mountingStatus() const {
+MountingChoice Appliance::Impl::currentMounting() {
+  MarkerPipelineSettings markers;
+  {
+    std::lock_guard<std::mutex> lock(settingsMutex);
+    markers = pipeline.markers;
+  }
+  try {
+    return chooseMounting(cameraInfo.value_or(hal::CameraInfo{}), markers.mounting,
+                          markers.mountingSource, markers.gravity, markers.side);
+  } catch (const std::invalid_argument&) {  // applyMounting keeps the other side's out
+    return chooseMounting(cameraInfo.value_or(hal::CameraInfo{}), std::nullopt, "", std::nullopt,
+                          markers.side);
+  }
+}
+
+MountingStatus Appliance::Impl::mountingStatus() {
+  const MountingChoice now = currentMounting();
   MountingStatus s;
-  s.calibrated = mounting.has_value();
-  s.status = !s.calibrated ? kMountingAssumed : cameraCheck.moved ? kCameraMoved : "calibrated";
+  s.calibrated = now.calibrated();
+  s.kind = mountingKindName(now.kind);
+  s.source = now.source;
+  s.status = now.kind == MountingKind::Calibration && cameraCheck.moved ? kCameraMoved : now.status();
   s.cameraCheck = cameraCheck;
-  if (mounting) {
+  if (now.kind == MountingKind::Calibration && mounting) {
     const algo::MountingEstimate& e = mounting->estimate;
     s.measuredAt = mounting->measuredAt;
     s.tilt_deg = e.angles.tilt_deg;
@@ -200,6 +255,12 @@ MountingStatus Appliance::Impl::mountingStatus() const {
     s.reason = e.reason;
     s.spread_deg = e.spread_deg;
     s.framesUsed = e.framesUsed;
+  } else if (now.kind == MountingKind::Gravity && gravity) {
+    const algo::GravityEstimate& e = gravity->estimate;
+    s.measuredAt = gravityMeasuredAt;
+    s.tilt_deg = e.tiltMeasured() ? e.tilt_deg : std::nan("");
+    s.roll_deg = e.rollMeasured() ? e.roll_deg : std::nan("");
+    s.reason = e.reason;
   }
   if (lastAttempt) {
     s.lastAttemptAt = lastAttempt->measuredAt;

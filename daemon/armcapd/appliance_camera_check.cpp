@@ -42,7 +42,8 @@ std::string Appliance::Impl::cameraMovedPath() const {
 void Appliance::Impl::loadCameraCheck() {
   sceneReference.reset();
   cameraCheck = CameraCheckStatus{};
-  if (!mounting) return;  // no calibration, no reference: never "moved"
+  nextCameraCheck_s = monotonicSeconds() + kFirstCheckAfter_s;
+  if (!mounting) return;  // no calibration, no reference: never "moved", gravity measured
   if (!std::filesystem::exists(sceneReferencePath())) {
     cameraCheck.status = "no reference (calibrate again to check the camera)";
     logWarning("camera check: %s missing: the camera is not checked until the next calibration",
@@ -81,7 +82,7 @@ void Appliance::Impl::keepSceneReference(const SceneReference& reference) {
   cameraChecksOverThreshold = 0;
   cameraCheckPending = false;  // an answer still coming compares with the old reference
   sceneReference.reset();
-  if (reference.frames == 0) {
+  if (reference.frames == 0 && !reference.gravity) {
     cameraCheck.status = "no reference (the calibration capture had no depth)";
     logWarning("camera check: no depth in the calibration capture: the camera is not checked");
     return;
@@ -94,29 +95,61 @@ void Appliance::Impl::keepSceneReference(const SceneReference& reference) {
   sceneReference = std::make_shared<const SceneReference>(reference);
   cameraCheck.status = "not checked yet";
   nextCameraCheck_s = monotonicSeconds() + kFirstCheckAfter_s;
-  logInfo("camera check: reference of the still scene kept (%d frames) in %s", reference.frames,
+  logInfo("camera check: reference of the still scene kept (%d frames, gravity %s) in %s",
+          reference.frames, reference.gravity ? reference.gravity->source.c_str() : "not found",
           sceneReferencePath().c_str());
 }
 
 // tick(): a check is due while idle or recording (a calibration's frames are its own).
+// Without a calibration the same checks, while idle, measure only gravity: the mounting of
+// the next sessions.
 void Appliance::Impl::scheduleCameraCheck(double now_s) {
-  if (!sceneReference || !capture || cameraCheckPending || now_s < nextCameraCheck_s) return;
+  if (!capture || cameraCheckPending || now_s < nextCameraCheck_s) return;
   const BoxState s = machine.state();
   if ((s != BoxState::Idle && s != BoxState::Recording) || !machine.cameraAvailable()) return;
-  capture->beginCameraCheck(
-      std::shared_ptr<const algo::DepthGrid>(sceneReference, &sceneReference->depth),
-      config.calibration.checkFrames);
+  if (sceneReference) {
+    capture->beginCameraCheck(sceneReference, config.calibration.checkFrames);
+    cameraCheckGravityOnly = false;
+  } else if (!mounting && s == BoxState::Idle) {
+    capture->beginCameraCheck(nullptr, config.calibration.checkFrames);
+    cameraCheckGravityOnly = true;
+  } else {
+    return;
+  }
   cameraCheckPending = true;
 }
 
-void Appliance::Impl::finishCameraCheck(const algo::CameraRotation& r) {
+void Appliance::Impl::finishCameraCheck(const CameraCheckResult& result) {
   if (!cameraCheckPending) return;  // asked before a calibration replaced the reference
   cameraCheckPending = false;
   const double now = monotonicSeconds();
   nextCameraCheck_s = now + config.calibration.checkInterval_s;
+  logDebug("camera check: gravity measured in %.1f ms on the capture thread (%s)",
+           1e3 * result.gravityCost_s, result.gravity.source.c_str());
+  if (cameraCheckGravityOnly) {
+    keepGravity(result.gravity);
+    refreshStatus();
+    return;
+  }
+  // The camera's rotation: the depth's, and the change of gravity where both were measured
+  // (it sees tilt and roll however little of the scene pins them); the larger counts.
+  algo::CameraRotation r = result.rotation;
+  GravityChange g;
+  g.reason = "no gravity at calibration";
+  if (sceneReference && sceneReference->gravity)
+    g = compareGravity(*sceneReference->gravity, result.gravity);
   cameraCheck.lastCheckedAt = isoUtc(wallClockUnix());
-  cameraCheck.lastReason = r.reason;
+  cameraCheck.lastReason = r.reason + "; " + g.reason;
   cameraCheck.lastAngle_deg = r.measured ? r.angle_deg : std::nan("");
+  cameraCheck.lastGravityChange_deg = g.measured ? g.angle_deg : std::nan("");
+  if (g.measured && (!r.measured || g.angle_deg > r.angle_deg)) {
+    r.measured = true;
+    r.angle_deg = g.angle_deg;
+    r.tilt_deg = g.tilt_deg;
+    r.roll_deg = g.roll_deg;
+    r.yaw_deg = std::nan("");  // gravity does not see it
+  }
+  r.reason = cameraCheck.lastReason;
   if (!r.measured) {
     if (!cameraCheck.moved) cameraCheck.status = "not measured";
     logInfo("camera check: not measured: %s", r.reason.c_str());

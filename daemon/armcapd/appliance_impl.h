@@ -106,6 +106,11 @@ struct Appliance::Impl {
   std::optional<Mounting> mounting;     // a good calibration in use, from mountingPath()
   std::optional<Mounting> lastAttempt;  // the newest attempt, from lastAttemptPath()
   double calibrationStarted_s = 0;
+  std::optional<hal::CameraInfo> cameraInfo;  // the streaming camera's (cameraUp)
+  // Gravity measured where the camera stands (camera checks while idle and not calibrated):
+  // the mounting of sessions until a calibration.
+  std::optional<GravityMeasurement> gravity;
+  std::string gravityMeasuredAt;
   std::optional<double> buttonDownSince_s;  // a press in Idle not yet acted on
   bool longPressFired = false;              // ... and it started a calibration
 
@@ -114,6 +119,7 @@ struct Appliance::Impl {
   CameraCheckStatus cameraCheck;
   double nextCameraCheck_s = 0;
   bool cameraCheckPending = false;  // a check asked of the capture thread, not answered yet
+  bool cameraCheckGravityOnly = false;  // ... and it only measures gravity (no reference)
   int cameraChecksOverThreshold = 0;  // consecutive checks above the threshold
   std::optional<MountingChoice> sessionMounting;  // the recording session's, once it started
 
@@ -145,7 +151,9 @@ struct Appliance::Impl {
   void loadMountings();
   void applyMounting();
   std::string sessionMountingJson(const MountingChoice& choice) const;
-  MountingStatus mountingStatus() const;
+  MountingChoice currentMounting();  // what a session starting now would record with
+  MountingStatus mountingStatus();
+  void keepGravity(const GravityMeasurement& measured);
 
   // appliance_camera_check.cpp
   std::string sceneReferencePath() const;  // STATE_DIR/scene-reference.json
@@ -153,7 +161,7 @@ struct Appliance::Impl {
   void loadCameraCheck();
   void keepSceneReference(const SceneReference& reference);
   void scheduleCameraCheck(double now_s);
-  void finishCameraCheck(const algo::CameraRotation& rotation);
+  void finishCameraCheck(const CameraCheckResult& result);
 
   // appliance_status.cpp
   void renderLeds();          // button presses, then drawLeds() (the LED timer, the GPIO fd)

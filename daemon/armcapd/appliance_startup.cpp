@@ -184,8 +184,9 @@ bool Appliance::Impl::startCapture() {
   CaptureCallbacks callbacks;
   callbacks.cameraUp = [this](const hal::CameraInfo& info) {
     const std::string description = info.backend + " (" + info.device + ")";
-    loop.post([this, description] {
+    loop.post([this, description, info] {
       cameraDescription = description;
+      cameraInfo = info;
       logInfo("camera: streaming from %s", description.c_str());
       handle(SessionEvent::CameraRestored);
       becomeReady();
@@ -213,8 +214,8 @@ bool Appliance::Impl::startCapture() {
   callbacks.calibrationFinished = [this](const Mounting& m, const SceneReference& reference) {
     loop.post([this, m, reference] { finishCalibration(m, reference); });
   };
-  callbacks.cameraChecked = [this](const algo::CameraRotation& rotation) {
-    loop.post([this, rotation] { finishCameraCheck(rotation); });
+  callbacks.cameraChecked = [this](const CameraCheckResult& result) {
+    loop.post([this, result] { finishCameraCheck(result); });
   };
   callbacks.recordingFailed = [](int64_t id, const std::string& error) {
     logError("session %lld: images not kept: %s", static_cast<long long>(id), error.c_str());

@@ -7,6 +7,7 @@
 
 #include <time.h>
 
+#include <algorithm>
 #include <chrono>
 #include <stdexcept>
 #include <cstdio>
@@ -33,14 +34,17 @@ struct CaptureLoop::Calibration {
   double started_s = 0;
   std::unique_ptr<SheetCalibrator> calibrator;
   std::vector<algo::DepthGrid> grids;  // every third frame's depth, for the scene reference
+  std::vector<hal::Frame> gravityFrames;  // spread over the capture, for its gravity
+  double lastGravityFrame_s = 0;
   int frames = 0;
 };
 
 // A camera check: grids of consecutive frames, then the rotation against the reference.
 struct CaptureLoop::CameraCheckCapture {
-  std::shared_ptr<const algo::DepthGrid> reference;
+  std::shared_ptr<const SceneReference> reference;  // null: gravity only
   int frames = 0;
   std::vector<algo::DepthGrid> grids;
+  std::vector<hal::Frame> frameCopies;  // for measureGravity
 };
 
 namespace {
@@ -114,8 +118,9 @@ void CaptureLoop::cancelCalibration() {
                          [&] { return appliedGeneration_ >= generation || stopping_.load(); });
 }
 
-void CaptureLoop::beginCameraCheck(std::shared_ptr<const algo::DepthGrid> reference, int frames) {
+void CaptureLoop::beginCameraCheck(std::shared_ptr<const SceneReference> reference, int frames) {
   std::lock_guard<std::mutex> lock(mutex_);
+  checkRequested_ = true;
   checkReference_ = std::move(reference);
   checkFrames_ = frames;
   ++requestGeneration_;
@@ -152,11 +157,12 @@ void CaptureLoop::applyRequests() {
     calibration_->side = calibrationSide_;
     calibration_->duration_s = calibrationDuration_s_;
   }
-  if (checkReference_) {
+  if (checkRequested_) {
     check_ = std::make_unique<CameraCheckCapture>();
     check_->reference = std::move(checkReference_);
     check_->frames = std::max(1, checkFrames_);
     checkReference_.reset();
+    checkRequested_ = false;
   }
   appliedGeneration_ = requestGeneration_;
   acknowledged_.notify_all();
@@ -411,6 +417,12 @@ void CaptureLoop::calibrateFrame(const hal::Frame& frame, double now) {
     algo::DepthGrid grid = frameDepthGrid(frame, camera_->info());
     if (!grid.empty()) c.grids.push_back(std::move(grid));
   }
+  if (c.gravityFrames.size() < 2 * kGravityFrames &&
+      (c.gravityFrames.empty() ||
+       now - c.lastGravityFrame_s >= kGravitySpan_s / (kGravityFrames - 1))) {
+    c.gravityFrames.push_back(frame);
+    c.lastGravityFrame_s = now;
+  }
   if (now - c.started_s < c.duration_s) return;
   SceneReference reference;
   if (c.calibrator) {
@@ -419,6 +431,8 @@ void CaptureLoop::calibrateFrame(const hal::Frame& frame, double now) {
       reference.depth = algo::medianGrid(c.grids, c.calibrator->sheetOutlines());
       reference.frames = static_cast<int>(c.grids.size());
     }
+    GravityMeasurement gravity = timedGravity(c.gravityFrames, "the calibration capture");
+    if (gravity.estimate.found()) reference.gravity = std::move(gravity);
   }
   {
     std::lock_guard<std::mutex> lock(mutex_);
@@ -428,23 +442,51 @@ void CaptureLoop::calibrateFrame(const hal::Frame& frame, double now) {
   if (callbacks_.calibrationFinished) callbacks_.calibrationFinished(mounting, reference);
 }
 
-// Capture thread: a frame of a camera check (frames without depth do not count).
+// Capture thread: measureGravity on frames, its time counted in the stats.
+GravityMeasurement CaptureLoop::timedGravity(const std::vector<hal::Frame>& frames,
+                                             const std::string& span, double* cost_s) {
+  const double start = monotonicSeconds();
+  GravityMeasurement gravity = measureGravity(frames, camera_->info(), span);
+  const double elapsed = monotonicSeconds() - start;
+  if (cost_s) *cost_s = elapsed;
+  std::lock_guard<std::mutex> lock(mutex_);
+  ++stats_.gravityMeasurements;
+  stats_.gravityTotal_s += elapsed;
+  stats_.gravityMax_s = std::max(stats_.gravityMax_s, elapsed);
+  return gravity;
+}
+
+// Capture thread: a frame of a camera check (against a depth reference, frames without
+// depth do not count).
 void CaptureLoop::cameraCheckFrame(const hal::Frame& frame) {
   CameraCheckCapture& c = *check_;
-  algo::DepthGrid grid = frameDepthGrid(frame, camera_->info());
-  if (grid.empty()) return;
-  c.grids.push_back(std::move(grid));
-  if (static_cast<int>(c.grids.size()) < c.frames) return;
-  algo::CameraRotation rotation;
-  const algo::DepthGrid& first = c.grids.front();
-  if (first.width != c.reference->width || first.height != c.reference->height ||
-      first.step_px != c.reference->step_px) {
-    rotation.reason = "the camera's image size differs from the reference's: calibrate again";
-  } else {
-    rotation = algo::estimateCameraRotation(*c.reference, algo::medianGrid(c.grids));
+  const bool compareDepth = c.reference && c.reference->frames > 0;
+  if (compareDepth) {
+    algo::DepthGrid grid = frameDepthGrid(frame, camera_->info());
+    if (grid.empty()) return;
+    c.grids.push_back(std::move(grid));
   }
+  c.frameCopies.push_back(frame);
+  if (static_cast<int>(c.frameCopies.size()) < c.frames) return;
+  CameraCheckResult result;
+  algo::CameraRotation& rotation = result.rotation;
+  if (!compareDepth) {
+    rotation.reason = c.reference ? "no depth in the reference" : "no reference";
+  } else {
+    const algo::DepthGrid& reference = c.reference->depth;
+    const algo::DepthGrid& first = c.grids.front();
+    if (first.width != reference.width || first.height != reference.height ||
+        first.step_px != reference.step_px) {
+      rotation.reason = "the camera's image size differs from the reference's: calibrate again";
+    } else {
+      rotation = algo::estimateCameraRotation(reference, algo::medianGrid(c.grids));
+    }
+  }
+  result.gravity = timedGravity(c.frameCopies,
+                                "the check's " + std::to_string(c.frameCopies.size()) + " frames",
+                                &result.gravityCost_s);
   check_.reset();
-  if (callbacks_.cameraChecked) callbacks_.cameraChecked(rotation);
+  if (callbacks_.cameraChecked) callbacks_.cameraChecked(result);
 }
 
 }  // namespace armcap::daemon

@@ -69,17 +69,10 @@ class TrackingSampler final : public FrameSampler {
   }
 
   std::array<double, 9> bodyFromCamera() const override {
-    return pipeline_.summary().bodyFromCamera;
+    return pipeline_.summary().mounting.bodyFromCamera;
   }
 
-  MountingChoice mounting() const override {
-    const MarkerStageSummary& s = pipeline_.summary();
-    MountingChoice c;
-    c.bodyFromCamera = s.bodyFromCamera;
-    c.source = s.bodyFromCameraSource;
-    c.calibrated = s.mountingCalibrated;
-    return c;
-  }
+  MountingChoice mounting() const override { return pipeline_.summary().mounting; }
 
  private:
   MarkerPipeline pipeline_;

@@ -140,12 +140,8 @@ MarkerPipeline::MarkerPipeline(const hal::CameraInfo& camera,
     throw std::invalid_argument("camera intrinsics must have positive width, height, fx, fy");
   state_->intrinsics = {k.fx, k.fy, k.cx, k.cy};
   MarkerStageSummary& s = state_->summary;
-  const MountingChoice mounting = chooseMounting(camera, settings.mounting, settings.mountingSource,
-                                                 settings.gravity, settings.side);
-  s.bodyFromCamera = mounting.bodyFromCamera;
-  s.bodyFromCameraSource = mounting.source;
-  s.mountingCalibrated = mounting.calibrated;
-  s.mountingStatus = mounting.status;
+  s.mounting = chooseMounting(camera, settings.mounting, settings.mountingSource, settings.gravity,
+                              settings.side);
 }
 
 MarkerPipeline::~MarkerPipeline() = default;
@@ -223,9 +219,9 @@ MarkerSample MarkerPipeline::process(const hal::Frame& frame) {
     }
     if (algo::isMissing(sample.camera_m[i])) ++counts.noDepth;
   }
-  sample.body_m = algo::toBodyRelativeToShoulder(sum.bodyFromCamera, sample.camera_m);
+  sample.body_m = algo::toBodyRelativeToShoulder(sum.mounting.bodyFromCamera, sample.camera_m);
   for (int i = 0; i < algo::kMarkerCount; ++i) {
-    sample.bodyAxes_m[i] = algo::rotate(sum.bodyFromCamera, sample.camera_m[i]);
+    sample.bodyAxes_m[i] = algo::rotate(sum.mounting.bodyFromCamera, sample.camera_m[i]);
     if (algo::isMissing(sample.bodyAxes_m[i])) ++sum.markers[i].missing3d;
   }
   sum.liftingTime_s += secondsSince(liftStart);

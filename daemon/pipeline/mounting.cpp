@@ -280,6 +280,43 @@ Mounting calibrateRecording(const std::string& capture, algo::Side side,
   return m;
 }
 
+const char* mountingKindName(MountingKind kind) {
+  switch (kind) {
+    case MountingKind::Recording:
+      return "recording";
+    case MountingKind::Camera:
+      return "camera";
+    case MountingKind::Calibration:
+      return "calibration";
+    case MountingKind::Gravity:
+      return "gravity";
+    case MountingKind::Default:
+      return "default";
+  }
+  return "default";
+}
+
+std::string mountingStatusText(MountingKind kind, algo::GravityStatus gravity) {
+  switch (kind) {
+    case MountingKind::Recording:
+    case MountingKind::Calibration:
+      return "calibrated";
+    case MountingKind::Camera:
+      return "mounting given by the camera (not calibrated)";
+    case MountingKind::Gravity:
+      return gravity == algo::GravityStatus::Found
+                 ? "gravity only: tilt and roll measured, yaw assumed (not calibrated)"
+             : gravity == algo::GravityStatus::RollOnly
+                 ? "gravity only: roll measured, tilt and yaw assumed (not calibrated)"
+                 : "gravity only: tilt measured, roll and yaw assumed (not calibrated)";
+    case MountingKind::Default:
+      break;
+  }
+  return kMountingAssumed;
+}
+
+std::string MountingChoice::status() const { return mountingStatusText(kind, gravity); }
+
 MountingChoice chooseMounting(const hal::CameraInfo& camera,
                               const std::optional<Mounting>& measured,
                               const std::string& measuredSource,
@@ -293,28 +330,25 @@ MountingChoice chooseMounting(const hal::CameraInfo& camera,
   if (camera.bodyFromCamera) {
     std::copy(camera.bodyFromCamera->begin(), camera.bodyFromCamera->end(),
               c.bodyFromCamera.begin());
-    c.source = "camera.json";
-    c.calibrated = true;
+    // A recording's camera.json (the replay backend reads it), or a live camera's own.
+    const bool recording = camera.backend == "replay";
+    c.kind = recording ? MountingKind::Recording : MountingKind::Camera;
+    c.source = recording ? "camera.json" : "the camera (" + camera.backend + ")";
   } else if (measured && measured->usable()) {
     c.bodyFromCamera = measured->estimate.bodyFromCamera;
+    c.kind = MountingKind::Calibration;
     c.source = measuredSource;
-    c.calibrated = true;
   } else if (gravity && gravity->estimate.found()) {
-    const algo::GravityEstimate& g = gravity->estimate;
-    c.bodyFromCamera = algo::bodyFromCameraForGravity(g.down, side);
+    c.bodyFromCamera = algo::bodyFromCameraForGravity(gravity->estimate.down, side);
+    c.kind = MountingKind::Gravity;
     c.source = gravity->source;
-    c.status = g.status == algo::GravityStatus::Found
-                   ? "gravity only: tilt and roll measured, yaw assumed (not calibrated)"
-               : g.status == algo::GravityStatus::TiltOnly
-                   ? "gravity only: tilt measured, roll and yaw assumed (not calibrated)"
-                   : "gravity only: roll measured, tilt and yaw assumed (not calibrated)";
+    c.gravity = gravity->estimate.status;
   } else {
     c.bodyFromCamera = algo::defaultBodyFromCamera(side);
+    c.kind = MountingKind::Default;
     c.source = side == algo::Side::Right ? "default mounting (right arm)"
                                          : "default mounting (left arm)";
-    c.status = kMountingAssumed;
   }
-  if (c.calibrated) c.status = "calibrated";
   return c;
 }
 

@@ -185,10 +185,12 @@ nlohmann::json gravityReport(const GravityMeasurement& gravity, bool used) {
 
 // report.json "mounting": whether the angles rest on a measured mounting, and how good it is.
 nlohmann::json mountingReport(const MarkerStageSummary& m, const MarkerPipelineSettings& settings) {
-  nlohmann::json j = {{"calibrated", m.mountingCalibrated},
-                      {"status", m.mountingStatus},
-                      {"source", m.bodyFromCameraSource}};
-  if (m.mountingCalibrated && settings.mounting && m.bodyFromCameraSource == settings.mountingSource) {
+  const MountingChoice& c = m.mounting;
+  nlohmann::json j = {{"calibrated", c.calibrated()},
+                      {"kind", mountingKindName(c.kind)},
+                      {"status", c.status()},
+                      {"source", c.source}};
+  if (c.kind == MountingKind::Calibration && settings.mounting) {
     const algo::MountingEstimate& e = settings.mounting->estimate;
     j["measured_at"] = settings.mounting->measuredAt;
     j["tilt_deg"] = e.angles.tilt_deg;
@@ -198,7 +200,7 @@ nlohmann::json mountingReport(const MarkerStageSummary& m, const MarkerPipelineS
     j["spread_deg"] = e.spread_deg;
   }
   if (settings.gravity) {
-    const bool used = m.bodyFromCameraSource == settings.gravity->source;
+    const bool used = c.kind == MountingKind::Gravity;
     if (used) {
       const algo::GravityEstimate& g = settings.gravity->estimate;
       j["tilt_deg"] = g.tilt_deg;
@@ -492,8 +494,8 @@ std::string trackingReportJson(const ProcessResult& r) {
       {"measured_rate_Hz", m.measuredRate_Hz()},
       {"median_frame_interval_s", m.medianInterval_s},
       {"max_frame_interval_s", m.maxInterval_s},
-      {"body_from_camera", m.bodyFromCamera},
-      {"body_from_camera_source", m.bodyFromCameraSource},
+      {"body_from_camera", m.mounting.bodyFromCamera},
+      {"body_from_camera_source", m.mounting.source},
       {"mounting", mountingReport(m, r.markerSettings)},
       {"markers", markers},
       {"detector_runs",

@@ -13,6 +13,10 @@
 namespace armcap::hal {
 namespace {
 
+// A gravity.txt reading belongs to the colour frame of its timestamp (written with the same
+// 6 decimals); a microsecond of slack for the rounding.
+constexpr double kGravityPairGap_s = 2e-6;
+
 // "8-bit 3-channel" for messages about a decoded image.
 std::string describe(const cv::Mat& image) {
   const char* depth = "unknown-depth";
@@ -88,6 +92,13 @@ Status CameraReplay::open() {
   for (const IndexEntry& e : contents_.color) color_s.push_back(e.timestamp_s);
   for (const IndexEntry& e : contents_.depth) depth_s.push_back(e.timestamp_s);
   pairs_ = associateFrames(color_s, depth_s, options_.maxPairGap_s);
+  // gravity.txt is written at the colour frames' own timestamps: pairing finds each one's.
+  std::vector<double> gravity_s;
+  for (const GravityEntry& e : contents_.gravity) gravity_s.push_back(e.timestamp_s);
+  gravityOf_.assign(color_s.size(), std::nullopt);
+  if (!gravity_s.empty())
+    for (const FramePair& p : associateFrames(color_s, gravity_s, kGravityPairGap_s))
+      gravityOf_[p.color] = p.depth;
 
   error_ = Status::ok();
   next_ = 0;
@@ -177,6 +188,9 @@ ReadStatus CameraReplay::read(Frame& frame, int timeout_ms) {
     copyPixels(depth, frame.depth);
   else
     frame.depth.clear();
+  frame.gravity_C.reset();
+  if (const std::optional<std::size_t> g = gravityOf_[pair.color])
+    frame.gravity_C = contents_.gravity[*g].down_C;
   frame.hostMonotonic_s = monotonicNow_s();
   ++next_;
   return ReadStatus::Frame;

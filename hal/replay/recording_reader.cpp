@@ -2,6 +2,7 @@
 #include <armcap/hal/recording.h>
 
 #include <algorithm>
+#include <array>
 #include <cerrno>
 #include <cmath>
 #include <cstdlib>
@@ -80,6 +81,47 @@ Result<std::vector<IndexEntry>> readIndexFile(const std::string& path,
   return entries;
 }
 
+Result<std::vector<GravityEntry>> readGravityFile(const std::string& path) {
+  const std::string name = "gravity.txt";
+  std::ifstream in(path, std::ios::binary);
+  if (!in) return Status{ErrorCode::NotFound, name + " does not exist or cannot be read"};
+  std::vector<GravityEntry> entries;
+  std::string line;
+  int lineNumber = 0;
+  while (std::getline(in, line)) {
+    ++lineNumber;
+    if (!line.empty() && line.back() == '\r') line.pop_back();
+    const std::vector<std::string> parts = fields(line);
+    if (parts.empty() || parts[0][0] == '#') continue;
+    if (line.find('\0') != std::string::npos)
+      return lineError(name, lineNumber, "garbled line (contains a NUL byte)");
+    if (parts.size() != 4)
+      return lineError(name, lineNumber,
+                       "expected \"<timestamp_s> <gx> <gy> <gz>\", found " +
+                           std::to_string(parts.size()) + " field(s)");
+    std::array<std::optional<double>, 4> values;
+    for (int i = 0; i < 4; ++i) values[i] = parseSeconds(parts[i]);
+    if (!values[0])
+      return lineError(name, lineNumber,
+                       "timestamp \"" + parts[0] + "\" is not a decimal number of seconds");
+    if (!values[1] || !values[2] || !values[3])
+      return lineError(name, lineNumber, "gx gy gz must be decimal numbers");
+    const double n = std::sqrt(*values[1] * *values[1] + *values[2] * *values[2] +
+                               *values[3] * *values[3]);
+    if (!(n >= 0.5 && n <= 1.5))
+      return lineError(name, lineNumber, "gravity vector of length " + std::to_string(n) +
+                                             " (a unit vector is expected)");
+    if (!entries.empty() && *values[0] <= entries.back().timestamp_s)
+      return lineError(name, lineNumber,
+                       "timestamp " + parts[0] + " s does not increase (line " +
+                           std::to_string(entries.back().line) + " has " +
+                           formatTimestamp(entries.back().timestamp_s) + " s)");
+    entries.push_back({*values[0], {*values[1] / n, *values[2] / n, *values[3] / n}, lineNumber});
+  }
+  if (in.bad()) return Status{ErrorCode::IoError, name + ": read failed"};
+  return entries;
+}
+
 Result<RecordingContents> openRecording(const std::string& directory) {
   std::error_code ec;
   if (!fs::is_directory(directory, ec))
@@ -123,6 +165,11 @@ Result<RecordingContents> openRecording(const std::string& directory) {
     *list.entries = std::move(entries.value());
   }
   if (contents.color.empty()) return Status{ErrorCode::InvalidArgument, "rgb.txt lists no frames"};
+  if (const fs::path gravityPath = root / "gravity.txt"; fs::exists(gravityPath, ec)) {
+    Result<std::vector<GravityEntry>> gravity = readGravityFile(gravityPath.string());
+    if (!gravity) return gravity.status();
+    contents.gravity = std::move(gravity.value());
+  }
 
   // Nominal rate from the median colour interval: robust to dropped frames (a Kinect
   // delivers 25-30 Hz with jitter, hal/recording.md).

@@ -52,6 +52,7 @@ struct RecordingWriter::Impl {
   RecordingWriterOptions options;
   IndexStream color;
   IndexStream depth;
+  IndexStream gravity;  // gravity.txt, opened at the first accelerometer reading
 
   // Writes image as <folder>/<timestamp>.png, then its line in the index, then flushes:
   // the line only appears once its file is complete.
@@ -117,7 +118,7 @@ Status RecordingWriter::open(const std::string& directory, const CameraInfo& cam
   impl->camera = camera;
   impl->options = options;
   std::error_code ec;
-  for (const char* name : {"rgb.txt", "depth.txt"}) {
+  for (const char* name : {"rgb.txt", "depth.txt", "gravity.txt"}) {
     if (fs::exists(impl->root / name, ec))
       return {ErrorCode::InvalidArgument,
               directory + " already holds a recording (" + name + " exists); not overwriting it"};
@@ -162,6 +163,38 @@ Status RecordingWriter::writeDepth(double timestamp_s, int width, int height,
   return impl_->writeImage(impl_->depth, timestamp_s, width, height, image);
 }
 
+Status RecordingWriter::writeGravity(double timestamp_s, const std::array<double, 3>& down_C) {
+  if (!isOpen()) return {ErrorCode::InvalidState, "recording writer is not open"};
+  IndexStream& index = impl_->gravity;
+  if (!std::isfinite(timestamp_s) || !std::isfinite(down_C[0]) || !std::isfinite(down_C[1]) ||
+      !std::isfinite(down_C[2]))
+    return {ErrorCode::InvalidArgument, "gravity.txt: reading is not finite"};
+  const std::string stamp = formatTimestamp(timestamp_s);
+  const double written_s = std::strtod(stamp.c_str(), nullptr);
+  if (index.lastTimestamp_s && written_s <= *index.lastTimestamp_s)
+    return {ErrorCode::InvalidArgument, "gravity.txt: timestamp " + stamp +
+                                            " s does not increase (previous " +
+                                            formatTimestamp(*index.lastTimestamp_s) + " s)"};
+  if (!index.file) {
+    index.name = "gravity.txt";
+    const std::string path = (impl_->root / index.name).string();
+    index.file = std::fopen(path.c_str(), "wx");
+    if (!index.file)
+      return {ErrorCode::IoError, path + ": cannot be created (" + std::strerror(errno) + ")"};
+    std::fprintf(index.file,
+                 "# accelerometer written by armcap: gravity in the camera frame (x right, y "
+                 "down, z forward)\n# timestamp gx gy gz\n");
+  }
+  if (std::fprintf(index.file, "%s %.6f %.6f %.6f\n", stamp.c_str(), down_C[0], down_C[1],
+                   down_C[2]) < 0 ||
+      std::fflush(index.file) != 0)
+    return {ErrorCode::IoError,
+            (impl_->root / index.name).string() + ": write failed (" + std::strerror(errno) + ")"};
+  index.lastTimestamp_s = written_s;
+  ++index.framesWritten;
+  return Status::ok();
+}
+
 Status RecordingWriter::write(const Frame& frame) {
   const std::size_t pixels = static_cast<std::size_t>(frame.width) * frame.height;
   if (frame.colorBgr.size() != pixels * 3)
@@ -174,7 +207,12 @@ Status RecordingWriter::write(const Frame& frame) {
         !s)
       return s;
   }
-  return writeColor(frame.deviceTime_s, frame.width, frame.height, frame.colorBgr.data());
+  if (Status s = writeColor(frame.deviceTime_s, frame.width, frame.height, frame.colorBgr.data());
+      !s)
+    return s;
+  // After the colour line: a reading in gravity.txt always has its colour frame on disk.
+  if (frame.gravity_C) return writeGravity(frame.deviceTime_s, *frame.gravity_C);
+  return Status::ok();
 }
 
 std::size_t RecordingWriter::colorFramesWritten() const {
@@ -191,7 +229,7 @@ const std::string& RecordingWriter::directory() const {
 Status RecordingWriter::close() {
   if (!impl_) return Status::ok();
   Status result;
-  for (IndexStream* index : {&impl_->color, &impl_->depth}) {
+  for (IndexStream* index : {&impl_->color, &impl_->depth, &impl_->gravity}) {
     if (index->file && std::fclose(index->file) != 0 && result)
       result = {ErrorCode::IoError, (impl_->root / index->name).string() + ": close failed"};
     index->file = nullptr;

@@ -23,7 +23,8 @@ RecorderOptions into(const std::string& directory) {
 // third frame without depth; then end of stream (or device loss).
 class FakeCamera : public Camera {
  public:
-  FakeCamera(int frames, bool loseDevice = false) : frames_(frames), loseDevice_(loseDevice) {
+  FakeCamera(int frames, bool loseDevice = false, bool accelerometer = false)
+      : frames_(frames), loseDevice_(loseDevice), accelerometer_(accelerometer) {
     info_.backend = "fake";
     info_.device = "Fake RGB-D 1.0";
     info_.intrinsics = {32, 24, 30.5, 31.0, 15.5, 11.5};
@@ -62,6 +63,14 @@ class FakeCamera : public Camera {
     f.depthFactor = info_.depthFactor;
     f.colorBgr = test::noiseBgr(f.width, f.height, 100 + i);
     if (i % 3 != 2) f.depth = test::noiseDepth(f.width, f.height, 200 + i);
+    // A Kinect v1's accelerometer: the camera pitched up 20 deg, the reading wandering by a
+    // few tenths of a degree (6 decimals, as gravity.txt keeps them); none every fifth frame.
+    if (accelerometer_ && i % 5 != 4) {
+      const double pitch = 0.349 + 0.004 * ((i * 31) % 7 - 3);
+      f.gravity_C = std::array<double, 3>{std::round(0.01 * (i % 3 - 1) * 1e6) / 1e6,
+                                          std::round(std::cos(pitch) * 1e6) / 1e6,
+                                          std::round(-std::sin(pitch) * 1e6) / 1e6};
+    }
     f.hostMonotonic_s = monotonicNow_s();
     return f;
   }
@@ -72,6 +81,7 @@ class FakeCamera : public Camera {
   CameraInfo info_;
   int frames_;
   bool loseDevice_;
+  bool accelerometer_;
   int next_ = 0;
   bool open_ = false;
 };
@@ -128,6 +138,52 @@ TEST(Recorder, ReplayGivesBackExactlyWhatWasPassedOn) {
     EXPECT_TRUE(frame.depth == original.depth) << "depth values differ in frame " << i;
   }
   EXPECT_EQ(replay.read(frame, 0), ReadStatus::EndOfStream);
+}
+
+// gravity.txt: a camera with an accelerometer has each reading kept beside its colour frame
+// and replayed with it; a frame without one replays without one, and so does every frame
+// of a recording without gravity.txt (the ReplayGivesBack... recording above).
+TEST(Recorder, AccelerometerReadingsComeBackWithTheirFrames) {
+  TempDir dir;
+  const std::string session = dir / "session";
+  FakeCamera fake(20, false, true);
+  CameraRecorder recorder(fake, into(session));
+  ASSERT_TRUE(recorder.open()) << recorder.lastError().message();
+  ASSERT_TRUE(recorder.start());
+  Frame frame;
+  while (recorder.read(frame, 100) == ReadStatus::Frame) {
+  }
+  recorder.close();
+  ASSERT_TRUE(fs::exists(fs::path(session) / "gravity.txt"));
+
+  CameraReplay replay({session});
+  ASSERT_TRUE(replay.open()) << replay.lastError().message();
+  EXPECT_EQ(replay.recording().gravity.size(), 16u);
+  ASSERT_TRUE(replay.start());
+  for (int i = 0; i < 20; ++i) {
+    ASSERT_EQ(replay.read(frame, 0), ReadStatus::Frame) << replay.lastError().message();
+    const Frame expected = fake.makeFrame(i);
+    ASSERT_EQ(frame.gravity_C.has_value(), expected.gravity_C.has_value()) << i;
+    if (!expected.gravity_C) continue;
+    // Normalised on reading: the written vector was unit to 1e-6.
+    for (int k = 0; k < 3; ++k) EXPECT_NEAR((*frame.gravity_C)[k], (*expected.gravity_C)[k], 2e-6) << i;
+  }
+
+  TempDir plain;
+  FakeCamera without(3);
+  CameraRecorder plainRecorder(without, into(plain / "session"));
+  ASSERT_TRUE(plainRecorder.open());
+  ASSERT_TRUE(plainRecorder.start());
+  while (plainRecorder.read(frame, 100) == ReadStatus::Frame) {
+  }
+  plainRecorder.close();
+  EXPECT_FALSE(fs::exists(plain / "session" / "gravity.txt"));
+  CameraReplay plainReplay({plain / "session"});
+  ASSERT_TRUE(plainReplay.open());
+  ASSERT_TRUE(plainReplay.start());
+  frame.gravity_C = std::array<double, 3>{0, 1, 0};  // a reused frame loses its old reading
+  ASSERT_EQ(plainReplay.read(frame, 0), ReadStatus::Frame);
+  EXPECT_FALSE(frame.gravity_C.has_value());
 }
 
 TEST(Recorder, IndexIsOnDiskAfterEveryFrame) {

@@ -68,6 +68,35 @@ TEST(RecordingIndex, EveryMalformedLineIsOneMessageWithFileAndLine) {
   EXPECT_EQ(garbled.status().message(), "rgb.txt:2: garbled line (contains a NUL byte)");
 }
 
+TEST(GravityFile, ReadsReadingsNormalisedAndRefusesBadLines) {
+  TempDir dir;
+  writeText(dir / "gravity.txt", "# timestamp gx gy gz\n0.5 0 0.94 -0.342\n\n0.6 0 1.2 0\n");
+  Result<std::vector<GravityEntry>> good = readGravityFile(dir / "gravity.txt");
+  ASSERT_TRUE(good) << good.status().message();
+  ASSERT_EQ(good.value().size(), 2u);
+  EXPECT_EQ(good.value()[0].line, 2);
+  const double n = std::hypot(0.94, 0.342);
+  EXPECT_NEAR(good.value()[0].down_C[1], 0.94 / n, 1e-12);
+  EXPECT_NEAR(good.value()[0].down_C[2], -0.342 / n, 1e-12);
+  EXPECT_EQ(good.value()[1].line, 4);
+  EXPECT_NEAR(good.value()[1].down_C[1], 1.0, 1e-12);
+  const std::pair<const char*, const char*> cases[] = {
+      {"0.5 0 1\n", "gravity.txt:1: expected \"<timestamp_s> <gx> <gy> <gz>\", found 3 field(s)"},
+      {"0.5 0 1 x\n", "gravity.txt:1: gx gy gz must be decimal numbers"},
+      {"t 0 1 0\n", "gravity.txt:1: timestamp \"t\" is not a decimal number of seconds"},
+      {"0.5 0 0.1 0\n", "gravity.txt:1: gravity vector of length 0.100000 (a unit vector is expected)"},
+      {"0.5 0 1 0\n0.5 0 1 0\n",
+       "gravity.txt:2: timestamp 0.5 s does not increase (line 1 has 0.500000 s)"},
+  };
+  for (const auto& [text, expected] : cases) {
+    TempDir bad;
+    writeText(bad / "gravity.txt", text);
+    Result<std::vector<GravityEntry>> read = readGravityFile(bad / "gravity.txt");
+    ASSERT_FALSE(read) << text;
+    EXPECT_EQ(read.status().message(), expected);
+  }
+}
+
 TEST(RecordingIndex, MissingFileIsNotFound) {
   Result<std::vector<IndexEntry>> entries = readIndexFile("/nonexistent/rgb.txt", "rgb.txt");
   ASSERT_FALSE(entries);

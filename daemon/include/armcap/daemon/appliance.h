@@ -24,9 +24,11 @@ struct CameraCheckStatus {
   bool moved = false;
   double movedAngle_deg = std::numeric_limits<double>::quiet_NaN();  ///< when it was found
   std::string movedAt;  ///< ISO 8601 UTC of the check that found it
-  double lastAngle_deg = std::numeric_limits<double>::quiet_NaN();  ///< the last measured
+  double lastAngle_deg = std::numeric_limits<double>::quiet_NaN();  ///< the last measured (depth)
+  /// The last check's change of gravity against the calibration's (NaN: not compared).
+  double lastGravityChange_deg = std::numeric_limits<double>::quiet_NaN();
   std::string lastCheckedAt;
-  std::string lastReason;  ///< the last check's one line
+  std::string lastReason;  ///< the last check's one line (depth, then gravity)
 };
 
 /// What every output says of a camera that turned since its calibration.
@@ -34,9 +36,13 @@ inline constexpr const char* kCameraMoved = "camera moved: calibrate again";
 
 /// The camera's mounting the sessions use (STATE_DIR/mounting.json) and the last attempt.
 struct MountingStatus {
-  bool calibrated = false;  ///< false: the default mounting, kMountingAssumed
-  std::string status;       ///< "calibrated" or kMountingAssumed
-  std::string measuredAt;   ///< of the mounting in use ("" when not calibrated)
+  bool calibrated = false;  ///< MountingChoice::calibrated() of the mounting a session gets now
+  std::string kind;         ///< mountingKindName(): "calibration", "gravity", "camera", "default"
+  std::string source;       ///< MountingChoice::source
+  std::string status;       ///< MountingChoice::status(), or kCameraMoved
+  /// Of the mounting in use: the calibration's, or the gravity measurement's ("" for none).
+  /// Gravity: tilt_deg and roll_deg are the measured ones (roll NaN when not measured).
+  std::string measuredAt;
   double tilt_deg = std::numeric_limits<double>::quiet_NaN();
   double roll_deg = std::numeric_limits<double>::quiet_NaN();
   double yaw_deg = std::numeric_limits<double>::quiet_NaN();

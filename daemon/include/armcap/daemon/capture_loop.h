@@ -29,10 +29,10 @@ class FrameSampler {
   virtual ~FrameSampler() = default;
   /// One frame -> one stored sample. camera is the one that produced the frame.
   virtual SampleRow sample(const hal::Frame& frame, const hal::Camera& camera) = 0;
-  /// The rotation p_B = R_BC p_C the tracker uses (camera.json or the default mounting).
+  /// The rotation p_B = R_BC p_C the tracker uses (chooseMounting).
   virtual std::array<double, 9> bodyFromCamera() const = 0;
-  /// Where bodyFromCamera() came from (chooseMounting): a sampler that does not say is on
-  /// an assumed mounting.
+  /// What bodyFromCamera() is and where it came from: a sampler that does not say is on an
+  /// assumed mounting (kind Default).
   virtual MountingChoice mounting() const {
     MountingChoice c;
     c.bodyFromCamera = bodyFromCamera();
@@ -49,6 +49,14 @@ struct CaptureSettings {
   /// frames of the wrong size or with noise for depth) is a camera loss.
   double stallTimeout_s = 2.0;
   int readTimeout_ms = 100;  ///< one read(): bounds how late a request is seen
+};
+
+/// A camera check (CaptureLoop::beginCameraCheck) over its frames.
+struct CameraCheckResult {
+  /// Against the reference's depth; measured false (with the reason) without one.
+  algo::CameraRotation rotation;
+  GravityMeasurement gravity;  ///< of the same frames (measureGravity)
+  double gravityCost_s = 0;    ///< host time measureGravity took on the capture thread
 };
 
 /// Called on the capture thread; the daemon posts them to its event loop.
@@ -78,8 +86,9 @@ struct CaptureCallbacks {
   /// its verdict (measuredAt and capture left for the caller), and the still scene's
   /// reference from the same frames (frames 0 when no frame had depth).
   std::function<void(const Mounting& mounting, const SceneReference& reference)> calibrationFinished;
-  /// A camera check (beginCameraCheck) ended: the rotation against its reference.
-  std::function<void(const algo::CameraRotation& rotation)> cameraChecked;
+  /// A camera check (beginCameraCheck) ended: the rotation against its reference and the
+  /// gravity of its frames.
+  std::function<void(const CameraCheckResult& result)> cameraChecked;
 };
 
 /// Counters for status, logs and bench_daemon.
@@ -97,6 +106,9 @@ struct CaptureStats {
   double processMax_s = 0;
   double cpuTotal_s = 0;  ///< capture thread CPU time while sampling
   uint64_t reconnects = 0;
+  uint64_t gravityMeasurements = 0;  ///< measureGravity runs (camera checks, calibrations)
+  double gravityTotal_s = 0;         ///< host time in them, on the capture thread
+  double gravityMax_s = 0;
 };
 
 /// Threads: start/stop/beginSession/endSession/stats/healthy from the event loop; the rest
@@ -127,9 +139,11 @@ class CaptureLoop {
   void cancelCalibration();
 
   /// From the next frame on, while no calibration captures (in a session, after each frame
-  /// is sampled): frames consecutive frames with depth are compared with reference, then
-  /// cameraChecked. A new request replaces one under way.
-  void beginCameraCheck(std::shared_ptr<const algo::DepthGrid> reference, int frames);
+  /// is sampled): frames consecutive frames (with depth, when the reference has depth) are
+  /// compared with reference's depth, and their gravity measured (measureGravity), then
+  /// cameraChecked. A null reference measures gravity only. A new request replaces one
+  /// under way.
+  void beginCameraCheck(std::shared_ptr<const SceneReference> reference, int frames);
 
   /// The camera is open and started (frames may not be arriving yet: see CaptureCallbacks).
   bool cameraStreaming() const { return streaming_.load(); }
@@ -150,6 +164,8 @@ class CaptureLoop {
                    double now);
   void calibrateFrame(const hal::Frame& frame, double now);
   void cameraCheckFrame(const hal::Frame& frame);
+  GravityMeasurement timedGravity(const std::vector<hal::Frame>& frames, const std::string& span,
+                                  double* cost_s = nullptr);
 
   CameraMaker makeCamera_;
   SamplerMaker makeSampler_;
@@ -181,7 +197,8 @@ class CaptureLoop {
   algo::Side calibrationSide_ = algo::Side::Right;
   double calibrationDuration_s_ = 0;
   // A camera check request (reference null: none).
-  std::shared_ptr<const algo::DepthGrid> checkReference_;
+  bool checkRequested_ = false;
+  std::shared_ptr<const SceneReference> checkReference_;
   int checkFrames_ = 0;
 
   // Capture thread only.

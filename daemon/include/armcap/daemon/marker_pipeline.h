@@ -88,11 +88,8 @@ struct MarkerStageSummary {
   std::size_t blobSearches = 0;  ///< depth-blob matches tried (fast markers not found otherwise)
   double trackingTime_s = 0;         ///< host time spent in detection-tracking
   double liftingTime_s = 0;          ///< host time spent in depth lifting and the body frame
-  /// "camera.json", a mounting, "gravity (depth planes)", "default mounting (right arm)"
-  std::string bodyFromCameraSource;
-  bool mountingCalibrated = false;   ///< false: gravity only or the default mounting
-  std::string mountingStatus;        ///< MountingChoice::status
-  algo::Mat3 bodyFromCamera = algo::kIdentity3;
+  /// The rotation p_B = R_BC p_C used, what it is and where it came from (chooseMounting).
+  MountingChoice mounting;
 
   /// Frames per second of the input over its time span (0 with fewer than two frames).
   double measuredRate_Hz() const;

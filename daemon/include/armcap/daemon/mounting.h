@@ -102,24 +102,49 @@ inline constexpr double kGravitySpan_s = 2.0;
 GravityMeasurement measureGravity(const std::vector<hal::Frame>& frames,
                                   const hal::CameraInfo& camera, const std::string& span);
 
-/// Where a run's body_from_camera comes from, in order: the recording's camera.json, a
-/// measured mounting (measuredSource names it, "mounting file PATH"), gravity when it was
-/// found (gravity->source; the default mounting's yaw kept, algo::bodyFromCameraForGravity),
-/// else the default mounting of the side. A usable measured mounting of the other arm's side
+/// What a run's body_from_camera is.
+enum class MountingKind {
+  Recording,    ///< the recording's camera.json gave it
+  Camera,       ///< the live camera gave it (the simulator knows its own mounting)
+  Calibration,  ///< a measured mounting: the calibration sheet (a mounting file)
+  Gravity,      ///< gravity measured where the camera stands; yaw the default's
+  Default,      ///< the default mounting of the side: assumed
+};
+/// "recording", "camera", "calibration", "gravity", "default": the `kind` of every output.
+const char* mountingKindName(MountingKind kind);
+
+/// Where a run's body_from_camera comes from, in order: the camera's own (a recording's
+/// camera.json, or a live camera that knows it, the simulator), a measured mounting
+/// (measuredSource names it, "mounting file PATH"), gravity when it was found
+/// (gravity->source; the default mounting's yaw kept, algo::bodyFromCameraForGravity), else
+/// the default mounting of the side. A usable measured mounting of the other arm's side
 /// throws std::invalid_argument (the sheet's arrow, hence B, differs by side).
 struct MountingChoice {
   algo::Mat3 bodyFromCamera = algo::kIdentity3;
-  /// "camera.json", "mounting file PATH", "gravity (depth planes)", "gravity
-  /// (accelerometer)", "default mounting (right arm)"
+  MountingKind kind = MountingKind::Default;
+  /// Names it: "camera.json", "the camera (sim)", "mounting file PATH", "gravity (depth
+  /// planes)", "gravity (accelerometer)", "default mounting (right arm)".
   std::string source;
-  bool calibrated = false; ///< false: gravity only or the default mounting
-  /// What every output says: "calibrated", "gravity only: tilt and roll measured, yaw
-  /// assumed (not calibrated)" (or "tilt measured, roll and yaw assumed"), kMountingAssumed.
-  std::string status;
+  /// Kind Gravity: what the measurement pinned (tilt and roll, or only one of them).
+  algo::GravityStatus gravity = algo::GravityStatus::NotFound;
+
+  /// A measured mounting (a recording's, or a calibration): not gravity only, not assumed.
+  bool calibrated() const {
+    return kind == MountingKind::Recording || kind == MountingKind::Calibration;
+  }
+  /// What every output (report.json, the session's metadata, status, dashboard) says:
+  /// mountingStatusText(kind, gravity).
+  std::string status() const;
 };
 MountingChoice chooseMounting(const hal::CameraInfo& camera, const std::optional<Mounting>& measured,
                               const std::string& measuredSource,
                               const std::optional<GravityMeasurement>& gravity, algo::Side side);
+
+/// The one place a mounting's kind becomes words: "calibrated" (Recording: "from the
+/// recording (camera.json)"), "mounting given by the camera (not calibrated)", "gravity
+/// only: tilt and roll measured, yaw assumed (not calibrated)" (or "tilt measured, roll and
+/// yaw assumed", "roll measured, tilt and yaw assumed"), kMountingAssumed.
+std::string mountingStatusText(MountingKind kind, algo::GravityStatus gravity);
 
 /// The words every output uses for a run on the default mounting.
 inline constexpr const char* kMountingAssumed = "mounting assumed (not calibrated)";

@@ -79,6 +79,7 @@ class CameraReplay : public Camera {
   State state_ = State::Closed;
   RecordingContents contents_;
   std::vector<FramePair> pairs_;
+  std::vector<std::optional<std::size_t>> gravityOf_;  // per colour frame: its gravity.txt line
   std::size_t next_ = 0;
   uint64_t delivered_ = 0;
   double hostStart_s_ = 0;      // host time at which frame paceOrigin_ is due (real time)

@@ -10,6 +10,7 @@
 #include <armcap/hal/frame.h>
 #include <armcap/hal/result.h>
 
+#include <array>
 #include <cstddef>
 #include <cstdint>
 #include <memory>
@@ -39,6 +40,13 @@ struct IndexEntry {
   int line = 0;            ///< 1-based line number in its index file, for error messages
 };
 
+/// One line of gravity.txt: the accelerometer's reading at a colour frame.
+struct GravityEntry {
+  double timestamp_s = 0;               ///< the colour frame's timestamp
+  std::array<double, 3> down_C{0, 1, 0};  ///< unit vector along gravity, camera frame (Frame::gravity_C)
+  int line = 0;                         ///< 1-based line number in gravity.txt
+};
+
 /// A recording's index and metadata as found by openRecording(); no image is decoded.
 struct RecordingContents {
   std::string directory;
@@ -46,6 +54,7 @@ struct RecordingContents {
   std::optional<SubjectInfo> subject;  ///< from subject.json when present
   std::vector<IndexEntry> color;       ///< rgb.txt, strictly increasing timestamps
   std::vector<IndexEntry> depth;       ///< depth.txt, strictly increasing timestamps
+  std::vector<GravityEntry> gravity;   ///< gravity.txt when present (else empty)
 };
 
 /// Reads camera.json: width, height, fx, fy, cx, cy, depth_factor are required,
@@ -57,6 +66,10 @@ Result<SubjectInfo> readSubjectJson(const std::string& path);
 /// blank lines are skipped; every other line is "<timestamp_s> <relative path>".
 Result<std::vector<IndexEntry>> readIndexFile(const std::string& path,
                                               const std::string& displayName);
+/// Reads gravity.txt: "<timestamp_s> <gx> <gy> <gz>" per line, strictly increasing
+/// timestamps, a vector of length 0.5-1.5 (normalised on reading). Comments and blank lines
+/// as in readIndexFile.
+Result<std::vector<GravityEntry>> readGravityFile(const std::string& path);
 /// Reads and checks a whole recording directory: camera.json, rgb.txt (at least one
 /// frame), depth.txt (may list none), subject.json if present, and that every listed file
 /// exists. Image contents are checked when they are decoded (CameraReplay::read()).
@@ -106,7 +119,7 @@ class RecordingWriter {
   RecordingWriter& operator=(RecordingWriter&&) noexcept;
 
   /// Creates directory (and rgb/, depth/) and writes camera.json. Fails if the directory
-  /// already holds a recording (rgb.txt or depth.txt exists), so nothing is overwritten.
+  /// already holds a recording (rgb.txt, depth.txt or gravity.txt exists), so nothing is overwritten.
   Status open(const std::string& directory, const CameraInfo& camera,
               const RecordingWriterOptions& options = {});
   bool isOpen() const;
@@ -117,7 +130,11 @@ class RecordingWriter {
   Status writeColor(double timestamp_s, int width, int height, const uint8_t* bgr);
   /// One depth image: width*height values in depth units (0 = no measurement).
   Status writeDepth(double timestamp_s, int width, int height, const uint16_t* depth);
-  /// Both halves of a Frame at frame.deviceTime_s (depth only when frame.hasDepth()).
+  /// One accelerometer reading (a unit vector along gravity in the camera frame) at a
+  /// colour frame's timestamp: a line of gravity.txt, created at the first reading.
+  Status writeGravity(double timestamp_s, const std::array<double, 3>& down_C);
+  /// Both halves of a Frame at frame.deviceTime_s (depth only when frame.hasDepth()), and
+  /// its accelerometer reading when it carries one (frame.gravity_C).
   Status write(const Frame& frame);
 
   std::size_t colorFramesWritten() const;
