@@ -167,7 +167,7 @@ void Appliance::Impl::applyMounting() {
 
 // A gravity measurement of the camera checks while not calibrated: sessions from now on
 // use it (the newest; one that found nothing leaves the previous one in use).
-void Appliance::Impl::keepGravity(const GravityMeasurement& measured) {
+void Appliance::Impl::keepGravity(const GravityMeasurement& measured, double cost_s) {
   if (mounting) return;
   const algo::GravityEstimate& e = measured.estimate;
   if (!e.found()) {
@@ -183,12 +183,15 @@ void Appliance::Impl::keepGravity(const GravityMeasurement& measured) {
   const std::string status = mountingStatusText(MountingKind::Gravity, e.status);
   if (!first) return;
   if (e.rollMeasured())
-    logInfo("gravity: %s, tilt %.1f +- %.1f deg, roll %.1f +- %.1f deg; sessions use it (%s)",
+    logInfo("gravity: %s, tilt %.1f +- %.1f deg, roll %.1f +- %.1f deg (%.1f ms on the capture "
+            "thread); sessions use it (%s)",
             measured.source.c_str(), e.tilt_deg, e.tiltUncertainty_deg, e.roll_deg,
-            e.rollUncertainty_deg, status.c_str());
+            e.rollUncertainty_deg, 1e3 * cost_s, status.c_str());
   else
-    logInfo("gravity: %s, tilt %.1f +- %.1f deg, roll not measured; sessions use it (%s)",
-            measured.source.c_str(), e.tilt_deg, e.tiltUncertainty_deg, status.c_str());
+    logInfo("gravity: %s, tilt %.1f +- %.1f deg, roll not measured (%.1f ms on the capture "
+            "thread); sessions use it (%s)",
+            measured.source.c_str(), e.tilt_deg, e.tiltUncertainty_deg, 1e3 * cost_s,
+            status.c_str());
 }
 
 std::string Appliance::Impl::sessionMountingJson(const MountingChoice& choice) const {

@@ -153,7 +153,7 @@ struct Appliance::Impl {
   std::string sessionMountingJson(const MountingChoice& choice) const;
   MountingChoice currentMounting();  // what a session starting now would record with
   MountingStatus mountingStatus();
-  void keepGravity(const GravityMeasurement& measured);
+  void keepGravity(const GravityMeasurement& measured, double cost_s);
 
   // appliance_camera_check.cpp
   std::string sceneReferencePath() const;  // STATE_DIR/scene-reference.json

@@ -18,7 +18,7 @@ armcap_test(daemon_jobs_test
 # The real armcapd binary on the sim camera and sim GPIO (ARMCAP_BINARY_DIR/daemon/armcapd).
 armcap_test(daemon_armcapd_system_test
   SOURCES armcapd_system_test.cpp
-  LIBS daemon_storage PkgConfig::HTTPLIB nlohmann_json::nlohmann_json
+  LIBS daemon_storage algo_calibration PkgConfig::HTTPLIB nlohmann_json::nlohmann_json
   LABELS system
   TIMEOUT 600)
 add_dependencies(daemon_armcapd_system_test armcapd)

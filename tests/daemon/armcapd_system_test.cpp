@@ -1,4 +1,5 @@
 // System tests of the real armcapd binary on the simulated camera and GPIO (label system).
+#include <armcap/algo/calibration.h>
 #include <armcap/daemon/storage.h>
 
 #include <gtest/gtest.h>
@@ -356,9 +357,10 @@ TEST(ArmcapdSystem, LongPressCalibratesAndTheNextSessionUsesIt) {
   httplib::Client& api = *client;
   auto status = [&] { return nlohmann::json::parse(api.Get("/api/v1/status")->body); };
 
-  // Never calibrated: assumed, and GET says there is none.
+  // Never calibrated: assumed (or, once the first idle check measured it, gravity only),
+  // and GET says there is none.
   EXPECT_FALSE(status()["mounting"]["calibrated"].get<bool>());
-  EXPECT_EQ(status()["mounting"]["status"], "mounting assumed (not calibrated)");
+  EXPECT_NE(status()["mounting"]["kind"], "calibration");
   EXPECT_EQ(api.Get("/api/v1/calibration")->status, 404);
 
   daemon.camera("scene calibration");
@@ -551,26 +553,97 @@ TEST(ArmcapdSystem, CameraMovedAfterCalibrationIsShownAndFlagsSessions) {
   EXPECT_EQ(daemon.terminate(), 0);
 }
 
-// Without a calibration, sessions run and say their mounting was assumed.
-TEST(ArmcapdSystem, SessionWithoutCalibrationSaysMountingAssumed) {
-  Armcapd daemon("assumed");
-  daemon.extraCamera = "hide_mounting = true\n";
+// Without a calibration the idle checks measure gravity (here the depth planes: the sim
+// camera has no accelerometer), and sessions use it: the camera tilted up 20 deg, the
+// session's stored body_from_camera is within 1.5 deg of it in tilt and roll (the yaw stays
+// the default's), and status, the session's metadata and report.json say "gravity only".
+TEST(ArmcapdSystem, SessionWithoutCalibrationUsesMeasuredGravity) {
+  Armcapd daemon("gravity");
+  daemon.extraCamera = "tilt_deg = 20.0\nhide_mounting = true\n";
   daemon.start();
   ASSERT_NE(daemon.waitNotify("READY=1"), "") << daemon.log();
+  const fs::path state = daemon.dir() / "state";
+  const std::unique_ptr<httplib::Client> client = apiClient(state);
+  httplib::Client& api = *client;
+  auto mounting = [&] {
+    return nlohmann::json::parse(api.Get("/api/v1/status")->body)["mounting"];
+  };
+  nlohmann::json m = mounting();
+  for (int i = 0; i < 100 && m["kind"] != "gravity"; ++i) {
+    sleepFor(0.1);
+    m = mounting();
+  }
+  ASSERT_EQ(m["kind"], "gravity") << m.dump() << "\n" << daemon.log();
+  std::printf("box mounting: %s\n", m.dump().c_str());
+  EXPECT_FALSE(m["calibrated"].get<bool>());
+  EXPECT_EQ(m["status"], "gravity only: tilt measured, roll and yaw assumed (not calibrated)");
+  EXPECT_EQ(m["source"], "gravity (depth planes)");
+  EXPECT_NEAR(m["tilt_deg"].get<double>(), 20.0, 1.5);
+  EXPECT_TRUE(m["measured_at"].is_string());
+  EXPECT_EQ(m["camera_check"]["status"], "no reference (not calibrated)");
+  const std::string log = daemon.log();
+  const size_t at = log.find("gravity: gravity (depth planes), tilt");
+  ASSERT_NE(at, std::string::npos) << log;
+  std::printf("%s\n", log.substr(at, log.find('\n', at) - at).c_str());
+
   daemon.press();
   ASSERT_TRUE(waitFor(daemon.database(), 10, [](Storage& s) { return s.session(1).has_value(); }))
       << daemon.log();
   sleepFor(1.5);
   daemon.press();
+  ASSERT_TRUE(waitFor(daemon.database(), 60, [](Storage& s) {
+    const auto info = s.session(1);
+    return info && (info->state == SessionState::Done || info->state == SessionState::Failed);
+  })) << daemon.log();
+  Storage storage(daemon.database());
+  const SessionInfo info = *storage.session(1);
+  const nlohmann::json used = nlohmann::json::parse(info.mounting);
+  EXPECT_FALSE(used["calibrated"].get<bool>()) << info.mounting;
+  EXPECT_EQ(used["kind"], "gravity") << info.mounting;
+  EXPECT_EQ(used["status"], "gravity only: tilt measured, roll and yaw assumed (not calibrated)");
+  EXPECT_EQ(used["source"], "gravity (depth planes)");
+  ASSERT_TRUE(info.bodyFromCamera.has_value());
+  armcap::algo::Mat3 rotation;
+  std::copy(info.bodyFromCamera->begin(), info.bodyFromCamera->end(), rotation.begin());
+  const armcap::algo::MountingAngles angles =
+      armcap::algo::mountingAngles(rotation, armcap::algo::Side::Right);
+  std::printf("session mounting from gravity: tilt %.2f roll %.2f yaw %.2f deg (truth 20, 0, 0)\n",
+              angles.tilt_deg, angles.roll_deg, angles.yaw_deg);
+  EXPECT_NEAR(angles.tilt_deg, 20.0, 1.5);
+  EXPECT_NEAR(angles.roll_deg, 0.0, 1.5);
+  EXPECT_NEAR(angles.yaw_deg, 0.0, 1e-6);
+  const nlohmann::json meta = nlohmann::json::parse(api.Get("/api/v1/sessions/1")->body);
+  EXPECT_EQ(meta["session"]["mounting"]["kind"], "gravity") << meta["session"].dump();
+  const auto report = storage.resultFile(1, "report.json");
+  ASSERT_TRUE(report.has_value());
+  EXPECT_EQ(nlohmann::json::parse(*report)["session_mounting"]["kind"], "gravity");
+  EXPECT_EQ(daemon.terminate(), 0);
+}
+
+// The simulator that knows its own mounting: sessions and the box's status say the same
+// ("mounting given by the camera"), neither calibrated nor assumed.
+TEST(ArmcapdSystem, CameraGivenMountingHasItsOwnWordsEverywhere) {
+  Armcapd daemon("camera-mounting");
+  daemon.start();
+  ASSERT_NE(daemon.waitNotify("READY=1"), "") << daemon.log();
+  const std::unique_ptr<httplib::Client> client = apiClient(daemon.dir() / "state");
+  const nlohmann::json m =
+      nlohmann::json::parse(client->Get("/api/v1/status")->body)["mounting"];
+  EXPECT_EQ(m["kind"], "camera") << m.dump();
+  EXPECT_EQ(m["status"], "mounting given by the camera (not calibrated)");
+  daemon.press();
+  ASSERT_TRUE(waitFor(daemon.database(), 10, [](Storage& s) { return s.session(1).has_value(); }))
+      << daemon.log();
+  sleepFor(1.0);
+  daemon.press();
   ASSERT_TRUE(waitFor(daemon.database(), 20, [](Storage& s) {
     const auto info = s.session(1);
     return info && !info->mounting.empty() && info->state != SessionState::Recording;
   })) << daemon.log();
-  Storage storage(daemon.database());
-  const nlohmann::json used = nlohmann::json::parse(storage.session(1)->mounting);
+  const nlohmann::json used = nlohmann::json::parse(Storage(daemon.database()).session(1)->mounting);
+  EXPECT_EQ(used["kind"], "camera") << used.dump();
+  EXPECT_EQ(used["status"], m["status"]);
   EXPECT_FALSE(used["calibrated"].get<bool>());
-  EXPECT_EQ(used["status"], "mounting assumed (not calibrated)");
-  EXPECT_EQ(used["source"], "default mounting (right arm)");
   EXPECT_EQ(daemon.terminate(), 0);
 }
 

@@ -165,8 +165,10 @@ TEST(Recorder, AccelerometerReadingsComeBackWithTheirFrames) {
     const Frame expected = fake.makeFrame(i);
     ASSERT_EQ(frame.gravity_C.has_value(), expected.gravity_C.has_value()) << i;
     if (!expected.gravity_C) continue;
-    // Normalised on reading: the written vector was unit to 1e-6.
-    for (int k = 0; k < 3; ++k) EXPECT_NEAR((*frame.gravity_C)[k], (*expected.gravity_C)[k], 2e-6) << i;
+    // Normalised on reading: the written vector's direction, to its 6 decimals.
+    const std::array<double, 3>& g = *expected.gravity_C;
+    const double n = std::sqrt(g[0] * g[0] + g[1] * g[1] + g[2] * g[2]);
+    for (int k = 0; k < 3; ++k) EXPECT_NEAR((*frame.gravity_C)[k], g[k] / n, 2e-6) << i;
   }
 
   TempDir plain;
@@ -177,7 +179,7 @@ TEST(Recorder, AccelerometerReadingsComeBackWithTheirFrames) {
   while (plainRecorder.read(frame, 100) == ReadStatus::Frame) {
   }
   plainRecorder.close();
-  EXPECT_FALSE(fs::exists(plain / "session" / "gravity.txt"));
+  EXPECT_FALSE(fs::exists(fs::path(plain / "session") / "gravity.txt"));
   CameraReplay plainReplay({plain / "session"});
   ASSERT_TRUE(plainReplay.open());
   ASSERT_TRUE(plainReplay.start());

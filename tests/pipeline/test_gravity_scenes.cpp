@@ -293,26 +293,34 @@ TEST(GravityPaperScene, RolledAndTurnedCameraIsNotGivenAConfidentRoll) {
   EXPECT_GE(e.rollUncertainty_deg, std::abs(e.roll_deg - trueRoll_deg(truth)));
 }
 
-// The mounting's order (chooseMounting): camera.json, a mounting file, gravity when found,
-// the default, which every output calls "mounting assumed (not calibrated)".
-TEST(ChooseMounting, CameraJsonThenGravityThenTheDefaultMounting) {
+// The mounting's order (chooseMounting): the camera's own (a recording's camera.json, or a
+// live camera that knows it), a mounting file, gravity when found, the default; each kind
+// with its own words, "mounting assumed (not calibrated)" for the default.
+TEST(ChooseMounting, CameraThenGravityThenTheDefaultMountingEachWithItsKind) {
   hal::CameraInfo camera;
+  camera.backend = "replay";
   daemon::GravityMeasurement gravity;
   gravity.source = "gravity (depth planes)";
   gravity.estimate.status = algo::GravityStatus::TiltOnly;
   gravity.estimate.down = toCamera(mul(algo::defaultBodyFromCamera(algo::Side::Left), rotX(18)),
                                    {0, -1, 0});
   daemon::MountingChoice m = daemon::chooseMounting(camera, std::nullopt, "", gravity, algo::Side::Left);
+  EXPECT_EQ(m.kind, daemon::MountingKind::Gravity);
+  EXPECT_STREQ(daemon::mountingKindName(m.kind), "gravity");
   EXPECT_EQ(m.source, "gravity (depth planes)");
-  EXPECT_EQ(m.status, "gravity only: tilt measured, roll and yaw assumed (not calibrated)");
-  EXPECT_FALSE(m.calibrated);
+  EXPECT_EQ(m.status(), "gravity only: tilt measured, roll and yaw assumed (not calibrated)");
+  EXPECT_FALSE(m.calibrated());
   EXPECT_EQ(m.bodyFromCamera, algo::bodyFromCameraForGravity(gravity.estimate.down, algo::Side::Left));
+  gravity.estimate.status = algo::GravityStatus::Found;
+  m = daemon::chooseMounting(camera, std::nullopt, "", gravity, algo::Side::Left);
+  EXPECT_EQ(m.status(), "gravity only: tilt and roll measured, yaw assumed (not calibrated)");
 
   gravity.estimate.status = algo::GravityStatus::NotFound;
   m = daemon::chooseMounting(camera, std::nullopt, "", gravity, algo::Side::Left);
+  EXPECT_EQ(m.kind, daemon::MountingKind::Default);
   EXPECT_EQ(m.source, "default mounting (left arm)");
-  EXPECT_EQ(m.status, "mounting assumed (not calibrated)");
-  EXPECT_FALSE(m.calibrated);
+  EXPECT_EQ(m.status(), "mounting assumed (not calibrated)");
+  EXPECT_FALSE(m.calibrated());
   EXPECT_EQ(m.bodyFromCamera, algo::defaultBodyFromCamera(algo::Side::Left));
   m = daemon::chooseMounting(camera, std::nullopt, "", std::nullopt, algo::Side::Right);
   EXPECT_EQ(m.source, "default mounting (right arm)");
@@ -320,10 +328,20 @@ TEST(ChooseMounting, CameraJsonThenGravityThenTheDefaultMounting) {
   camera.bodyFromCamera = std::array<double, 9>{1, 0, 0, 0, 0, -1, 0, 1, 0};
   gravity.estimate.status = algo::GravityStatus::Found;
   m = daemon::chooseMounting(camera, std::nullopt, "", gravity, algo::Side::Right);
+  EXPECT_EQ(m.kind, daemon::MountingKind::Recording);
   EXPECT_EQ(m.source, "camera.json");
-  EXPECT_EQ(m.status, "calibrated");
-  EXPECT_TRUE(m.calibrated);
+  EXPECT_EQ(m.status(), "calibrated");
+  EXPECT_TRUE(m.calibrated());
   EXPECT_EQ(m.bodyFromCamera, (Mat3{1, 0, 0, 0, 0, -1, 0, 1, 0}));
+
+  // The simulator's own mounting is neither a calibration nor assumed: its own words, which
+  // the box's status uses too (mountingStatusText).
+  camera.backend = "sim";
+  m = daemon::chooseMounting(camera, std::nullopt, "", gravity, algo::Side::Right);
+  EXPECT_EQ(m.kind, daemon::MountingKind::Camera);
+  EXPECT_EQ(m.source, "the camera (sim)");
+  EXPECT_EQ(m.status(), "mounting given by the camera (not calibrated)");
+  EXPECT_FALSE(m.calibrated());
 }
 
 }  // namespace
