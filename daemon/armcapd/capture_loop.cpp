@@ -482,9 +482,16 @@ void CaptureLoop::cameraCheckFrame(const hal::Frame& frame) {
       rotation = algo::estimateCameraRotation(reference, algo::medianGrid(c.grids));
     }
   }
-  result.gravity = timedGravity(c.frameCopies,
-                                "the check's " + std::to_string(c.frameCopies.size()) + " frames",
-                                &result.gravityCost_s);
+  // The depth planes take about a tenth of a second of this thread: not while a session
+  // records (its frames would wait); an accelerometer's readings cost nothing.
+  const bool accelerometer = std::any_of(c.frameCopies.begin(), c.frameCopies.end(),
+                                         [](const hal::Frame& f) { return f.gravity_C.has_value(); });
+  if (accelerometer || activeSession_ == 0)
+    result.gravity = timedGravity(c.frameCopies,
+                                  "the check's " + std::to_string(c.frameCopies.size()) + " frames",
+                                  &result.gravityCost_s);
+  else
+    result.gravity.estimate.reason = "gravity from the depth planes is not measured while recording";
   check_.reset();
   if (callbacks_.cameraChecked) callbacks_.cameraChecked(result);
 }

@@ -15,6 +15,8 @@
 #    30 cm segments that is up to ~1 degree, most for the shoulder's rotation (from the
 #    forearm's direction, short when the elbow is nearly straight). Tolerance per joint:
 #    RMS <= 1 deg, max <= 3 deg (measured: RMS <= 0.58, max 1.75 deg, shoulder rotation).
+#    Before that, the recording as made (no body_from_camera) takes its gravity from the
+#    accelerometer readings it kept (gravity.txt).
 # 3. Without a dump (FAKENECT_PATH unset) the open fails with one line instead of fakenect
 #    ending the process.
 set -eu
@@ -48,6 +50,40 @@ expect_line "$work/cameras.txt" "1 of 1 camera passed"
 frames=$(grep -c . "$dumps/rec/rgb.txt")
 frames=$((frames - 2))  # two comment lines
 expect_line "$work/cameras.txt" "recorded $frames frames to $work/rec-freenect"
+
+# The accelerometer is kept (gravity.txt, a reading per colour frame after the first) and `armcap process`
+# of the recording as made (camera.json without body_from_camera: a Kinect cannot know its
+# mounting) takes its gravity from it: the mean of the readings at the 5 frames over the
+# first 2 s it measures on (0, 0.5, ... 2 s), to 0.01 deg; the dump's camera is tilted 15
+# deg up and pitches 5 more from 1.5 s on, so the first reading is 15 deg within the
+# accelerometer's counts (0.1 deg).
+[ -s "$work/rec-freenect/gravity.txt" ] || fail "no gravity.txt in the recording"
+# (fakenect plays a tilt state after each colour frame: the first frame comes before any.)
+readings=$(grep -vc '^#' "$work/rec-freenect/gravity.txt")
+[ "$readings" -ge $((frames - 1)) ] || fail "gravity.txt has $readings readings for $frames frames"
+"$armcap" process "$work/rec-freenect" --out "$work/out-gravity" --quiet
+python3 - "$work/rec-freenect" "$work/out-gravity/report.json" <<'PY'
+import json, math, sys
+def rows(name):
+    return [l.split() for l in open(sys.argv[1] + "/" + name) if not l.startswith("#")]
+colour = [float(r[0]) for r in rows("rgb.txt")]
+readings = {r[0]: [float(v) for v in r[1:]] for r in rows("gravity.txt")}
+m = json.load(open(sys.argv[2]))["tracking"]["mounting"]
+def tilt(g):
+    return math.degrees(math.asin(-g[2] / math.sqrt(sum(x * x for x in g))))
+# The frames `armcap process` measures on: the first at or after 0, 0.5, ... 2 s.
+picked = ["%.6f" % next(t for t in colour if t >= colour[0] + k * 0.5) for k in range(5)]
+used = [readings[t] for t in picked if t in readings]
+mean = [sum(r[i] for r in used) for i in range(3)]
+expected = tilt(mean)
+first = tilt(next(iter(readings.values())))
+print("gravity: source %s, kind %s, tilt %.3f deg (mean of %d readings %.3f, first reading %.3f)"
+      % (m["source"], m["kind"], m["tilt_deg"], len(used), expected, first))
+ok = (m["source"] == "gravity (accelerometer)" and m["kind"] == "gravity"
+      and abs(m["tilt_deg"] - expected) < 0.01 and abs(first - 15) < 0.1
+      and m["status"] == "gravity only: tilt and roll measured, yaw assumed (not calibrated)")
+sys.exit(0 if ok else "FAIL: the recording's accelerometer was not used: %s" % json.dumps(m))
+PY
 
 cp "$dumps/rec/camera.json" "$work/rec-freenect/camera.json"
 flags=$(sed -n 's/.*"side": *"\([a-z]*\)".*/--side \1/p' "$dumps/rec/subject.json")

@@ -74,6 +74,15 @@ function renderMounting(m) {
     box.textContent = `camera calibrated ${m.measured_at.replace("T", " ").replace("Z", " UTC")}: ` +
                       `tilt ${fmt(m.tilt_deg, 1)}°, roll ${fmt(m.roll_deg, 1)}°, yaw ${fmt(m.yaw_deg, 1)}° ` +
                       `(${m.verdict}, spread ${fmt(m.spread_deg, 2)}° over ${m.frames_used} frames)`;
+  } else if (m.kind === "gravity") {
+    box.className = "mounting assumed";
+    box.textContent = `⚠ ${m.status}: tilt ${fmt(m.tilt_deg, 1)}°` +
+                      (m.roll_deg !== null ? `, roll ${fmt(m.roll_deg, 1)}°` : "") +
+                      ` from ${m.source}, ${m.measured_at.replace("T", " ").replace("Z", " UTC")}; ` +
+                      "calibrate the camera for the yaw";
+  } else if (m.kind === "camera") {
+    box.className = "mounting calibrated";
+    box.textContent = m.status;
   } else {
     box.className = "mounting assumed";
     box.textContent = "⚠ " + m.status + ": angles use the default mounting; calibrate the camera";
