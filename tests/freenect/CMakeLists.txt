@@ -56,12 +56,15 @@ set_tests_properties(fakenect_cli_test PROPERTIES LABELS system TIMEOUT 120 SKIP
 # armcapd with backend = "freenect": a session from the simulated button, the end of the
 # dump as a lost camera.
 add_executable(fakenect_armcapd_test fakenect_armcapd_test.cpp)
-target_link_libraries(fakenect_armcapd_test PRIVATE daemon_storage GTest::gtest GTest::gtest_main
-                      armcap_warnings)
+target_link_libraries(fakenect_armcapd_test PRIVATE daemon_storage daemon_pipeline hal_replay
+                      GTest::gtest GTest::gtest_main armcap_warnings)
 target_compile_definitions(fakenect_armcapd_test PRIVATE ARMCAP_BINARY_DIR="${PROJECT_BINARY_DIR}"
                            ARMCAP_FAKENECT_DIR="${ARMCAP_FAKENECT_DIR}")
-add_test(NAME fakenect_armcapd_test COMMAND fakenect_armcapd_test)
-set_tests_properties(fakenect_armcapd_test PROPERTIES LABELS system TIMEOUT 120
-                     ENVIRONMENT "ARMCAP_FAKENECT_DUMPS=${dumps}" FIXTURES_REQUIRED fakenect_dumps
-                     SKIP_REGULAR_EXPRESSION "\\[  SKIPPED \\]")
+foreach(case ButtonSessionIsKeptAndProcessedWhenTheDumpEnds AccelerometerThatTurnsIsACameraMoved)
+  add_test(NAME fakenect_armcapd_${case}
+           COMMAND fakenect_armcapd_test --gtest_filter=FakenectArmcapd.${case})
+  set_tests_properties(fakenect_armcapd_${case} PROPERTIES LABELS system TIMEOUT 120
+                       ENVIRONMENT "ARMCAP_FAKENECT_DUMPS=${dumps}" FIXTURES_REQUIRED fakenect_dumps
+                       SKIP_REGULAR_EXPRESSION "\\[  SKIPPED \\]")
+endforeach()
 add_dependencies(fakenect_armcapd_test armcapd)

@@ -1,7 +1,11 @@
 // armcapd with backend = "freenect" on fakenect's replay of the simulated dump (label
 // system): a session from the simulated button, and the end of the dump as what an
 // unplugged Kinect is to the daemon: the session is kept and processed, the fault shown.
+#include <armcap/algo/depth_lifting.h>
+#include <armcap/daemon/camera_check.h>
+#include <armcap/daemon/mounting.h>
 #include <armcap/daemon/storage.h>
+#include <armcap/hal/camera_replay.h>
 
 #include <gtest/gtest.h>
 
@@ -162,6 +166,93 @@ TEST(FakenectArmcapd, ButtonSessionIsKeptAndProcessedWhenTheDumpEnds) {
   ::waitpid(pid, &status, 0);
   EXPECT_TRUE(WIFEXITED(status) && WEXITSTATUS(status) == 0) << readText(logPath);
   ::close(notifyFd);
+  fs::remove_all(dir);
+}
+
+// "Camera moved" by the accelerometer: a box calibrated where the dump's camera stands (the
+// state folder holds a good mounting and the still scene's reference: the depth of the
+// dump's picture and the accelerometer's level gravity) and then knocked 5 deg up, which
+// only the accelerometer shows (DUMPS/still: the pictures stay the same). The depth finds
+// no rotation, gravity finds 5 deg: camera moved, within the dump's 10 s.
+TEST(FakenectArmcapd, AccelerometerThatTurnsIsACameraMoved) {
+  if (!fs::exists(std::string(ARMCAP_FAKENECT_DIR) + "/libfreenect.so.0.5"))
+    GTEST_SKIP() << "fakenect's libfreenect.so.0.5 is not in " ARMCAP_FAKENECT_DIR
+                    " (Debian: libfreenect0.5)";
+  const char* dumps = std::getenv("ARMCAP_FAKENECT_DUMPS");
+  ASSERT_NE(dumps, nullptr);
+  const std::string dump = std::string(dumps) + "/still";
+  const fs::path dir = fs::temp_directory_path() / ("armcapd-fakenect-moved-" + std::to_string(::getpid()));
+  fs::remove_all(dir);
+  fs::create_directories(dir / "state");
+
+  // The calibration's state: the reference of the same still picture (through the
+  // recording it was dumped from) and the accelerometer's gravity before the knock.
+  hal::CameraReplay replay({std::string(dumps) + "/rec"});
+  ASSERT_TRUE(replay.open()) << replay.lastError().message();
+  ASSERT_TRUE(replay.start());
+  hal::Frame frame;
+  ASSERT_EQ(replay.read(frame, 0), hal::ReadStatus::Frame);
+  SceneReference reference;
+  reference.depth = algo::medianGrid({frameDepthGrid(frame, replay.info())});
+  reference.frames = 1;
+  reference.measuredAt = "2026-12-20T00:00:00Z";
+  frame.gravity_C = std::array<double, 3>{0, 1, 0};  // the dump's level camera
+  reference.gravity = measureGravity({frame}, replay.info(), "the test's reading");
+  writeSceneReference((dir / "state" / "scene-reference.json").string(), reference);
+  Mounting mounting;
+  mounting.estimate.verdict = algo::MountingVerdict::Good;
+  mounting.estimate.bodyFromCamera = algo::defaultBodyFromCamera(algo::Side::Right);
+  mounting.measuredAt = reference.measuredAt;
+  writeMountingFile((dir / "state" / "mounting.json").string(), mounting);
+  {
+    std::ofstream config(dir / "armcapd.toml");
+    config << "[camera]\nbackend = \"freenect\"\nreconnect_interval_s = 1.0\n"
+           << "stall_timeout_s = 3.0\n"
+           << "[gpio]\nbackend = \"sim\"\ncontrol = \"" << (dir / "button.fifo").string() << "\"\n"
+           << "[storage]\nstate_dir = \"" << (dir / "state").string() << "\"\n"
+           << "[calibration]\ncheck_interval_s = 1.0\ncheck_frames = 3\n"
+           << "[log]\nlevel = \"debug\"\n"
+           << "[api]\nlisten = \"127.0.0.1:0\"\n";
+  }
+  const fs::path logPath = dir / "armcapd.log";
+  const pid_t pid = ::fork();
+  ASSERT_GE(pid, 0);
+  if (pid == 0) {
+    const int logFd = ::open(logPath.c_str(), O_WRONLY | O_CREAT | O_APPEND, 0644);
+    ::dup2(logFd, STDERR_FILENO);
+    ::dup2(logFd, STDOUT_FILENO);
+    ::setenv("LD_LIBRARY_PATH", ARMCAP_FAKENECT_DIR, 1);
+    ::setenv("FAKENECT_PATH", dump.c_str(), 1);
+    const std::string armcapd = std::string(ARMCAP_BINARY_DIR) + "/daemon/armcapd/armcapd";
+    ::execl(armcapd.c_str(), armcapd.c_str(), "--config", (dir / "armcapd.toml").c_str(), nullptr);
+    ::_exit(127);
+  }
+  const fs::path moved = dir / "state" / "camera-moved.json";
+  for (int i = 0; i < 300 && !fs::exists(moved); ++i)
+    std::this_thread::sleep_for(std::chrono::milliseconds(100));
+  ::kill(pid, SIGTERM);
+  int status = 0;
+  ::waitpid(pid, &status, 0);
+  const std::string log = readText(logPath);
+  ASSERT_TRUE(fs::exists(moved)) << log;
+  std::printf("%s", readText(moved).c_str());
+  std::istringstream lines(log);
+  std::string line;
+  int before = 0;  // checks before the knock: gravity unchanged
+  while (std::getline(lines, line))
+    if (line.find("camera check:") != std::string::npos) {
+      std::printf("%s\n", line.c_str());
+      if (line.find("gravity (accelerometer) turned 0.00 deg") != std::string::npos) ++before;
+    }
+  EXPECT_GE(before, 1) << "no check saw the camera still before the knock";
+  const std::string record = readText(moved);
+  const auto number = [&](const std::string& key) {
+    const size_t at = record.find("\"" + key + "\":");
+    return at == std::string::npos ? std::nan("") : std::atof(record.c_str() + at + key.size() + 3);
+  };
+  EXPECT_NEAR(number("angle_deg"), 5.0, 0.3) << record;
+  EXPECT_NEAR(number("tilt_deg"), 5.0, 0.3) << record;
+  EXPECT_NE(log.find("camera check: camera moved: calibrate again"), std::string::npos) << log;
   fs::remove_all(dir);
 }
 

@@ -83,12 +83,12 @@ hal::Result<DumpSource> sourceFromRecording(const std::string& directory) {
 }
 
 DumpSource sourceFromFrame(const std::string& colorPng, const std::string& depthPng,
-                           double depthFactor, int frames) {
+                           double depthFactor, int frames, double rate_Hz) {
   DumpSource source;
   source.depthFactor = depthFactor;
   for (int i = 0; i < frames; ++i) {
     // The Kinect's streams are not synchronised: depth a few milliseconds after colour.
-    source.frames.push_back({i / 30.0, colorPng, i / 30.0 + 0.004, depthPng});
+    source.frames.push_back({i / rate_Hz, colorPng, i / rate_Hz + 0.004, depthPng});
   }
   return source;
 }

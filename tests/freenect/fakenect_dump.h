@@ -45,10 +45,10 @@ struct DumpOptions {
 /// from its body_from_camera (the body's Y is up) or level without one.
 hal::Result<DumpSource> sourceFromRecording(const std::string& directory);
 
-/// The same colour/depth pair repeated at 30 Hz for the given number of frames (a single
-/// real frame as a short stream), level camera.
+/// The same colour/depth pair repeated at rate_Hz for the given number of frames (a single
+/// frame as a stream: a still scene), level camera.
 DumpSource sourceFromFrame(const std::string& colorPng, const std::string& depthPng,
-                           double depthFactor, int frames);
+                           double depthFactor, int frames, double rate_Hz = 30);
 
 /// Writes the dump into directory (created; must not hold an INDEX.txt yet).
 hal::Status writeFakenectDump(const DumpSource& source, const std::string& directory,

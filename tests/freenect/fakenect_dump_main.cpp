@@ -2,7 +2,7 @@
 // (tests/freenect/fakenect_dump.h). Test support for the fakenect tests.
 //
 //   fakenect-dump --recording DIR --out DUMP [--pitch-change AT_S DEG]
-//   fakenect-dump --frame COLOR.png DEPTH.png DEPTH_FACTOR FRAMES --out DUMP
+//   fakenect-dump --frame COLOR.png DEPTH.png DEPTH_FACTOR FRAMES [--rate HZ] --out DUMP
 #include "fakenect_dump.h"
 
 #include <cstdio>
@@ -13,6 +13,7 @@ int main(int argc, char** argv) {
   using namespace armcap;
   std::string recording, color, depth, out;
   double depthFactor = 1000;
+  double rate_Hz = 30;
   int frames = 0;
   test::DumpOptions options;
   for (int i = 1; i < argc; ++i) {
@@ -26,6 +27,8 @@ int main(int argc, char** argv) {
       frames = std::atoi(argv[++i]);
     } else if (a == "--out" && i + 1 < argc) {
       out = argv[++i];
+    } else if (a == "--rate" && i + 1 < argc) {
+      rate_Hz = std::atof(argv[++i]);
     } else if (a == "--pitch-change" && i + 2 < argc) {
       options.pitchChangeAt_s = std::atof(argv[++i]);
       options.pitchChange_deg = std::atof(argv[++i]);
@@ -47,7 +50,7 @@ int main(int argc, char** argv) {
     }
     source = read.value();
   } else {
-    source = test::sourceFromFrame(color, depth, depthFactor, frames);
+    source = test::sourceFromFrame(color, depth, depthFactor, frames, rate_Hz);
   }
   if (hal::Status s = test::writeFakenectDump(source, out, options); !s) {
     std::fprintf(stderr, "fakenect-dump: %s\n", s.message().c_str());
