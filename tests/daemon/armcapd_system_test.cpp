@@ -553,6 +553,63 @@ TEST(ArmcapdSystem, CameraMovedAfterCalibrationIsShownAndFlagsSessions) {
   EXPECT_EQ(daemon.terminate(), 0);
 }
 
+// A knock that only rolls the camera 3 deg (`move 0 3 0`), the camera tilted 10 deg up so
+// that the floor shows: the idle check (the subject in the chair) reads the roll from the
+// depth (3.0 deg here; at the paper's 20 deg, where the wall alone stays in view and the
+// chair's edges pin the roll, the depth reads about 1.6 deg of it and the depth planes see
+// no roll at all: only an accelerometer catches it, tests/freenect) and the camera is moved.
+// The calibration keeps the depth planes' gravity (tilt and roll, the floor in view).
+TEST(ArmcapdSystem, RollKnockIsACameraMoved) {
+  Armcapd daemon("rolled");
+  daemon.extraCamera = "tilt_deg = 10.0\nhide_mounting = true\n";
+  daemon.extraTables = "[calibration]\ncapture_s = 2.0\ncheck_interval_s = 2.0\n";
+  daemon.start();
+  ASSERT_NE(daemon.waitNotify("READY=1"), "") << daemon.log();
+  const std::unique_ptr<httplib::Client> client = apiClient(daemon.dir() / "state");
+  auto check = [&] {
+    return nlohmann::json::parse(client->Get("/api/v1/status")->body)["mounting"]["camera_check"];
+  };
+  daemon.camera("scene calibration");
+  sleepFor(0.3);
+  daemon.writeFifo("button.fifo", "hold 3.5");
+  sleepFor(4.5);
+  ASSERT_TRUE(waitFor(daemon.database(), 20, [&](Storage&) {
+    return nlohmann::json::parse(client->Get("/api/v1/status")->body)["state"] == "idle";
+  })) << daemon.log();
+  daemon.camera("scene session");
+  const nlohmann::json reference =
+      nlohmann::json::parse(readText(daemon.dir() / "state" / "scene-reference.json"))["gravity"];
+  ASSERT_TRUE(reference.is_object()) << daemon.log();
+  EXPECT_EQ(reference["status"], "found") << reference.dump();
+  // Still: two checks, neither moved.
+  std::string lastAt;
+  int still = 0;
+  for (double t = 0; t < 30 && still < 2; t += 0.2) {
+    const nlohmann::json c = check();
+    if (c["last_checked_at"].is_string() && c["last_checked_at"] != lastAt) {
+      lastAt = c["last_checked_at"];
+      ++still;
+      std::printf("check %s: %s\n", lastAt.c_str(), c["last_reason"].get<std::string>().c_str());
+      // Gravity compared (the tilt at least; the roll when both were measured within 1 deg).
+      EXPECT_LT(c["last_gravity_change_deg"].get<double>(), 1.0) << c.dump();
+    }
+    sleepFor(0.2);
+  }
+  ASSERT_EQ(still, 2) << daemon.log();
+  EXPECT_FALSE(check()["moved"].get<bool>()) << daemon.log();
+
+  daemon.camera("move 0 3 0");
+  nlohmann::json c = check();
+  for (double t = 0; t < 40 && !c["moved"].get<bool>(); t += 0.2) {
+    sleepFor(0.2);
+    c = check();
+  }
+  ASSERT_TRUE(c["moved"].get<bool>()) << c.dump() << "\n" << daemon.log();
+  std::printf("rolled: %s\n", c.dump().c_str());
+  EXPECT_NEAR(c["moved_angle_deg"].get<double>(), 3.0, 0.5);
+  EXPECT_EQ(daemon.terminate(), 0);
+}
+
 // Without a calibration the idle checks measure gravity (here the depth planes: the sim
 // camera has no accelerometer), and sessions use it: the camera tilted up 20 deg, the
 // session's stored body_from_camera is within 1.5 deg of it in tilt and roll (the yaw stays

@@ -171,9 +171,11 @@ TEST(FakenectArmcapd, ButtonSessionIsKeptAndProcessedWhenTheDumpEnds) {
 
 // "Camera moved" by the accelerometer: a box calibrated where the dump's camera stands (the
 // state folder holds a good mounting and the still scene's reference: the depth of the
-// dump's picture and the accelerometer's level gravity) and then knocked 5 deg up, which
-// only the accelerometer shows (DUMPS/still: the pictures stay the same). The depth finds
-// no rotation, gravity finds 5 deg: camera moved, within the dump's 10 s.
+// dump's picture and the accelerometer's level gravity) and then knocked: a pure roll of 3
+// deg about the optical axis, which only the accelerometer shows (DUMPS/still: the
+// pictures stay the same; the depth alone reads a roll knock low, algo/calibration.md).
+// The depth finds no rotation, gravity finds the 3 deg of roll: camera moved, within the
+// dump's 10 s.
 TEST(FakenectArmcapd, AccelerometerThatTurnsIsACameraMoved) {
   if (!fs::exists(std::string(ARMCAP_FAKENECT_DIR) + "/libfreenect.so.0.5"))
     GTEST_SKIP() << "fakenect's libfreenect.so.0.5 is not in " ARMCAP_FAKENECT_DIR
@@ -250,8 +252,9 @@ TEST(FakenectArmcapd, AccelerometerThatTurnsIsACameraMoved) {
     const size_t at = record.find("\"" + key + "\":");
     return at == std::string::npos ? std::nan("") : std::atof(record.c_str() + at + key.size() + 3);
   };
-  EXPECT_NEAR(number("angle_deg"), 5.0, 0.3) << record;
-  EXPECT_NEAR(number("tilt_deg"), 5.0, 0.3) << record;
+  EXPECT_NEAR(number("angle_deg"), 3.0, 0.2) << record;
+  EXPECT_NEAR(std::abs(number("roll_deg")), 3.0, 0.2) << record;
+  EXPECT_NEAR(number("tilt_deg"), 0.0, 0.2) << record;
   EXPECT_NE(log.find("camera check: camera moved: calibrate again"), std::string::npos) << log;
   fs::remove_all(dir);
 }

@@ -51,6 +51,11 @@ std::array<double, 3> pitched(const std::array<double, 3>& g, double pitch_deg) 
   return {g[0], g[1] * std::cos(a) + g[2] * std::sin(a), -g[1] * std::sin(a) + g[2] * std::cos(a)};
 }
 
+std::array<double, 3> rolled(const std::array<double, 3>& g, double roll_deg) {
+  const double a = roll_deg * M_PI / 180;
+  return {g[0] * std::cos(a) - g[1] * std::sin(a), g[0] * std::sin(a) + g[1] * std::cos(a), g[2]};
+}
+
 hal::Result<DumpSource> sourceFromRecording(const std::string& directory) {
   auto contents = hal::openRecording(directory);
   if (!contents) return contents.status();
@@ -158,8 +163,10 @@ Status writeFakenectDump(const DumpSource& source, const std::string& directory,
     index << name << "\n";
     // The tilt state fakenect-record takes after each event (last frame's ticks).
     const bool changed = options.pitchChangeAt_s && frame.colorTime_s - t0 >= *options.pitchChangeAt_s;
-    const std::array<double, 3> g =
+    const bool turned = options.rollChangeAt_s && frame.colorTime_s - t0 >= *options.rollChangeAt_s;
+    std::array<double, 3> g =
         changed ? pitched(source.gravity_C, options.pitchChange_deg) : source.gravity_C;
+    if (turned) g = rolled(g, options.rollChange_deg);
     const std::array<int16_t, 3> counts = hal::freenect::accelerometerFromGravity(g);
     freenect_raw_tilt_state state{};
     state.accelerometer_x = counts[0];

@@ -38,6 +38,9 @@ struct DumpOptions {
   /// pitchChange_deg more: the accelerometer's states change there.
   std::optional<double> pitchChangeAt_s;
   double pitchChange_deg = 0;
+  /// The same for a roll about the camera's optical axis (z).
+  std::optional<double> rollChangeAt_s;
+  double rollChange_deg = 0;
 };
 
 /// A recording directory (hal/recording.md) as a dump source: every colour frame with the depth
@@ -57,5 +60,7 @@ hal::Status writeFakenectDump(const DumpSource& source, const std::string& direc
 /// The gravity direction rotated by pitch_deg about the camera's x axis (the camera
 /// pitched up by that much sees gravity lean towards -z).
 std::array<double, 3> pitched(const std::array<double, 3>& gravity_C, double pitch_deg);
+/// The gravity direction rotated by roll_deg about the camera's optical axis (z).
+std::array<double, 3> rolled(const std::array<double, 3>& gravity_C, double roll_deg);
 
 }  // namespace armcap::test

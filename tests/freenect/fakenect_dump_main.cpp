@@ -1,7 +1,7 @@
 // fakenect-dump: writes a fakenect dump from a recording directory or one real frame
 // (tests/freenect/fakenect_dump.h). Test support for the fakenect tests.
 //
-//   fakenect-dump --recording DIR --out DUMP [--pitch-change AT_S DEG]
+//   fakenect-dump --recording DIR --out DUMP [--pitch-change AT_S DEG] [--roll-change AT_S DEG]
 //   fakenect-dump --frame COLOR.png DEPTH.png DEPTH_FACTOR FRAMES [--rate HZ] --out DUMP
 #include "fakenect_dump.h"
 
@@ -27,6 +27,9 @@ int main(int argc, char** argv) {
       frames = std::atoi(argv[++i]);
     } else if (a == "--out" && i + 1 < argc) {
       out = argv[++i];
+    } else if (a == "--roll-change" && i + 2 < argc) {
+      options.rollChangeAt_s = std::atof(argv[++i]);
+      options.rollChange_deg = std::atof(argv[++i]);
     } else if (a == "--rate" && i + 1 < argc) {
       rate_Hz = std::atof(argv[++i]);
     } else if (a == "--pitch-change" && i + 2 < argc) {
