@@ -19,7 +19,9 @@
 // below the limit. Known limit: the roll about the optical axis rests on the edges of what
 // stands in front of the wall (a chair); where the patient hides most of it, a knock that
 // only rolls the camera reads low (3 deg as 1.8 in tests/pipeline/
-// test_camera_motion_scenes.cpp), while the formal uncertainty does not show it.
+// test_camera_motion_scenes.cpp), while the formal uncertainty does not show it. The
+// appliance therefore also compares gravity with the calibration's where it is measured
+// (an accelerometer; the depth planes where a floor shows): algo/calibration.md.
 #pragma once
 
 #include <armcap/algo/image.h>
