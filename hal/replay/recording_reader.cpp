@@ -42,16 +42,19 @@ std::optional<double> parseSeconds(const std::string& field) {
   return value;
 }
 
-}  // namespace
-
-Result<std::vector<IndexEntry>> readIndexFile(const std::string& path,
-                                              const std::string& displayName) {
+// The data lines of a timestamped text file (rgb.txt, depth.txt, gravity.txt): comments (#)
+// and blank lines skipped, a NUL byte refused, and a timestamp in the first field that
+// increases line by line. onLine(fields, timestamp, lineNumber) takes each and returns
+// an error to stop.
+template <typename OnLine>
+Status readTimestampedLines(const std::string& path, const std::string& displayName,
+                            const std::string& expected, std::size_t fieldCount, OnLine onLine) {
   std::ifstream in(path, std::ios::binary);
   if (!in) return Status{ErrorCode::NotFound, displayName + " does not exist or cannot be read"};
-
-  std::vector<IndexEntry> entries;
   std::string line;
   int lineNumber = 0;
+  std::optional<double> last_s;
+  int lastLine = 0;
   while (std::getline(in, line)) {
     ++lineNumber;
     if (!line.empty() && line.back() == '\r') line.pop_back();  // files written on Windows
@@ -59,66 +62,64 @@ Result<std::vector<IndexEntry>> readIndexFile(const std::string& path,
     if (parts.empty() || parts[0][0] == '#') continue;
     if (line.find('\0') != std::string::npos)
       return lineError(displayName, lineNumber, "garbled line (contains a NUL byte)");
-    if (parts.size() != 2)
+    if (parts.size() != fieldCount)
       return lineError(displayName, lineNumber,
-                       "expected \"<timestamp_s> <path>\", found " + std::to_string(parts.size()) +
+                       "expected \"" + expected + "\", found " + std::to_string(parts.size()) +
                            (parts.size() == 1 ? " field (truncated line?)" : " fields"));
     const std::optional<double> timestamp = parseSeconds(parts[0]);
     if (!timestamp)
       return lineError(displayName, lineNumber,
                        "timestamp \"" + parts[0] + "\" is not a decimal number of seconds");
-    if (!entries.empty() && *timestamp <= entries.back().timestamp_s)
+    if (last_s && *timestamp <= *last_s)
       return lineError(displayName, lineNumber,
                        "timestamp " + parts[0] + " s does not increase (line " +
-                           std::to_string(entries.back().line) + " has " +
-                           formatTimestamp(entries.back().timestamp_s) + " s)");
-    if (fs::path(parts[1]).is_absolute())
-      return lineError(displayName, lineNumber,
-                       "path \"" + parts[1] + "\" must be relative to the recording directory");
-    entries.push_back({*timestamp, parts[1], lineNumber});
+                           std::to_string(lastLine) + " has " + formatTimestamp(*last_s) + " s)");
+    if (Status s = onLine(parts, *timestamp, lineNumber); !s) return s;
+    last_s = timestamp;
+    lastLine = lineNumber;
   }
   if (in.bad()) return Status{ErrorCode::IoError, displayName + ": read failed"};
+  return Status::ok();
+}
+
+}  // namespace
+
+Result<std::vector<IndexEntry>> readIndexFile(const std::string& path,
+                                              const std::string& displayName) {
+  std::vector<IndexEntry> entries;
+  const Status read = readTimestampedLines(
+      path, displayName, "<timestamp_s> <path>", 2,
+      [&](const std::vector<std::string>& parts, double timestamp_s, int line) {
+        if (fs::path(parts[1]).is_absolute())
+          return lineError(displayName, line,
+                           "path \"" + parts[1] + "\" must be relative to the recording directory");
+        entries.push_back({timestamp_s, parts[1], line});
+        return Status::ok();
+      });
+  if (!read) return read;
   return entries;
 }
 
 Result<std::vector<GravityEntry>> readGravityFile(const std::string& path) {
   const std::string name = "gravity.txt";
-  std::ifstream in(path, std::ios::binary);
-  if (!in) return Status{ErrorCode::NotFound, name + " does not exist or cannot be read"};
   std::vector<GravityEntry> entries;
-  std::string line;
-  int lineNumber = 0;
-  while (std::getline(in, line)) {
-    ++lineNumber;
-    if (!line.empty() && line.back() == '\r') line.pop_back();
-    const std::vector<std::string> parts = fields(line);
-    if (parts.empty() || parts[0][0] == '#') continue;
-    if (line.find('\0') != std::string::npos)
-      return lineError(name, lineNumber, "garbled line (contains a NUL byte)");
-    if (parts.size() != 4)
-      return lineError(name, lineNumber,
-                       "expected \"<timestamp_s> <gx> <gy> <gz>\", found " +
-                           std::to_string(parts.size()) + " field(s)");
-    std::array<std::optional<double>, 4> values;
-    for (int i = 0; i < 4; ++i) values[i] = parseSeconds(parts[i]);
-    if (!values[0])
-      return lineError(name, lineNumber,
-                       "timestamp \"" + parts[0] + "\" is not a decimal number of seconds");
-    if (!values[1] || !values[2] || !values[3])
-      return lineError(name, lineNumber, "gx gy gz must be decimal numbers");
-    const double n = std::sqrt(*values[1] * *values[1] + *values[2] * *values[2] +
-                               *values[3] * *values[3]);
-    if (!(n >= 0.5 && n <= 1.5))
-      return lineError(name, lineNumber, "gravity vector of length " + std::to_string(n) +
-                                             " (a unit vector is expected)");
-    if (!entries.empty() && *values[0] <= entries.back().timestamp_s)
-      return lineError(name, lineNumber,
-                       "timestamp " + parts[0] + " s does not increase (line " +
-                           std::to_string(entries.back().line) + " has " +
-                           formatTimestamp(entries.back().timestamp_s) + " s)");
-    entries.push_back({*values[0], {*values[1] / n, *values[2] / n, *values[3] / n}, lineNumber});
-  }
-  if (in.bad()) return Status{ErrorCode::IoError, name + ": read failed"};
+  const Status read = readTimestampedLines(
+      path, name, "<timestamp_s> <gx> <gy> <gz>", 4,
+      [&](const std::vector<std::string>& parts, double timestamp_s, int line) {
+        std::array<double, 3> g{};
+        for (int i = 0; i < 3; ++i) {
+          const std::optional<double> value = parseSeconds(parts[i + 1]);
+          if (!value) return lineError(name, line, "gx gy gz must be decimal numbers");
+          g[i] = *value;
+        }
+        const double n = std::sqrt(g[0] * g[0] + g[1] * g[1] + g[2] * g[2]);
+        if (!(n >= 0.5 && n <= 1.5))
+          return lineError(name, line, "gravity vector of length " + std::to_string(n) +
+                                           " (a unit vector is expected)");
+        entries.push_back({timestamp_s, {g[0] / n, g[1] / n, g[2] / n}, line});
+        return Status::ok();
+      });
+  if (!read) return read;
   return entries;
 }
 

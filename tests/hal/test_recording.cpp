@@ -81,7 +81,7 @@ TEST(GravityFile, ReadsReadingsNormalisedAndRefusesBadLines) {
   EXPECT_EQ(good.value()[1].line, 4);
   EXPECT_NEAR(good.value()[1].down_C[1], 1.0, 1e-12);
   const std::pair<const char*, const char*> cases[] = {
-      {"0.5 0 1\n", "gravity.txt:1: expected \"<timestamp_s> <gx> <gy> <gz>\", found 3 field(s)"},
+      {"0.5 0 1\n", "gravity.txt:1: expected \"<timestamp_s> <gx> <gy> <gz>\", found 3 fields"},
       {"0.5 0 1 x\n", "gravity.txt:1: gx gy gz must be decimal numbers"},
       {"t 0 1 0\n", "gravity.txt:1: timestamp \"t\" is not a decimal number of seconds"},
       {"0.5 0 0.1 0\n", "gravity.txt:1: gravity vector of length 0.100000 (a unit vector is expected)"},
