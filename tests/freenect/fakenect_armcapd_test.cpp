@@ -37,6 +37,24 @@ std::string readText(const fs::path& path) {
   return text.str();
 }
 
+// armcapd on dir/armcapd.toml as Debian's fakenect wrapper runs a program (LD_LIBRARY_PATH
+// at fakenect's libfreenect, FAKENECT_PATH at the dump), stdout and stderr into logPath;
+// notifyPath, when given, is its NOTIFY_SOCKET. Returns the child's pid (-1: fork failed).
+pid_t startArmcapd(const fs::path& dir, const std::string& dump, const fs::path& logPath,
+                   const std::string& notifyPath = "") {
+  const pid_t pid = ::fork();
+  if (pid != 0) return pid;
+  const int logFd = ::open(logPath.c_str(), O_WRONLY | O_CREAT | O_APPEND, 0644);
+  ::dup2(logFd, STDERR_FILENO);
+  ::dup2(logFd, STDOUT_FILENO);
+  ::setenv("LD_LIBRARY_PATH", ARMCAP_FAKENECT_DIR, 1);
+  ::setenv("FAKENECT_PATH", dump.c_str(), 1);
+  if (!notifyPath.empty()) ::setenv("NOTIFY_SOCKET", notifyPath.c_str(), 1);
+  const std::string armcapd = std::string(ARMCAP_BINARY_DIR) + "/daemon/armcapd/armcapd";
+  ::execl(armcapd.c_str(), armcapd.c_str(), "--config", (dir / "armcapd.toml").c_str(), nullptr);
+  ::_exit(127);
+}
+
 template <typename Pred>
 bool waitFor(const std::string& database, double timeout_s, Pred pred) {
   const auto deadline = std::chrono::steady_clock::now() + std::chrono::duration<double>(timeout_s);
@@ -90,20 +108,8 @@ TEST(FakenectArmcapd, ButtonSessionIsKeptAndProcessedWhenTheDumpEnds) {
     return std::string();
   };
   const fs::path logPath = dir / "armcapd.log";
-  const pid_t pid = ::fork();
+  const pid_t pid = startArmcapd(dir, dump, logPath, notifyPath);
   ASSERT_GE(pid, 0);
-  if (pid == 0) {
-    const int logFd = ::open(logPath.c_str(), O_WRONLY | O_CREAT | O_APPEND, 0644);
-    ::dup2(logFd, STDERR_FILENO);
-    ::dup2(logFd, STDOUT_FILENO);
-    // As Debian's fakenect wrapper runs a program.
-    ::setenv("LD_LIBRARY_PATH", ARMCAP_FAKENECT_DIR, 1);
-    ::setenv("FAKENECT_PATH", dump.c_str(), 1);
-    ::setenv("NOTIFY_SOCKET", notifyPath.c_str(), 1);
-    const std::string armcapd = std::string(ARMCAP_BINARY_DIR) + "/daemon/armcapd/armcapd";
-    ::execl(armcapd.c_str(), armcapd.c_str(), "--config", (dir / "armcapd.toml").c_str(), nullptr);
-    ::_exit(127);
-  }
   auto press = [&] {
     const int fd = ::open((dir / "button.fifo").c_str(), O_WRONLY | O_NONBLOCK);
     ASSERT_GE(fd, 0);
@@ -217,18 +223,8 @@ TEST(FakenectArmcapd, AccelerometerThatTurnsIsACameraMoved) {
            << "[api]\nlisten = \"127.0.0.1:0\"\n";
   }
   const fs::path logPath = dir / "armcapd.log";
-  const pid_t pid = ::fork();
+  const pid_t pid = startArmcapd(dir, dump, logPath);
   ASSERT_GE(pid, 0);
-  if (pid == 0) {
-    const int logFd = ::open(logPath.c_str(), O_WRONLY | O_CREAT | O_APPEND, 0644);
-    ::dup2(logFd, STDERR_FILENO);
-    ::dup2(logFd, STDOUT_FILENO);
-    ::setenv("LD_LIBRARY_PATH", ARMCAP_FAKENECT_DIR, 1);
-    ::setenv("FAKENECT_PATH", dump.c_str(), 1);
-    const std::string armcapd = std::string(ARMCAP_BINARY_DIR) + "/daemon/armcapd/armcapd";
-    ::execl(armcapd.c_str(), armcapd.c_str(), "--config", (dir / "armcapd.toml").c_str(), nullptr);
-    ::_exit(127);
-  }
   const fs::path moved = dir / "state" / "camera-moved.json";
   for (int i = 0; i < 300 && !fs::exists(moved); ++i)
     std::this_thread::sleep_for(std::chrono::milliseconds(100));
