@@ -16,7 +16,7 @@ set_property(SOURCE cmd_cameras.cpp APPEND PROPERTY COMPILE_DEFINITIONS
              ${ARMCAP_CAMERA_BACKEND_DEFINITIONS})
 # cmd_ik: the trajectory stage (resample, gap fill, filter, IK) on a TRC file.
 target_sources(armcap PRIVATE cmd_ik.cpp)
-target_link_libraries(armcap PRIVATE daemon_pipeline)
+target_link_libraries(armcap PRIVATE daemon_pipeline daemon_settings)  # daemon_settings: --config
 # cmd_markers: the printable A4 marker sheet (the one file using the aruco drawing API).
 target_sources(armcap PRIVATE cmd_markers.cpp)
 target_link_libraries(armcap PRIVATE opencv_core opencv_imgproc opencv_imgcodecs opencv_aruco)

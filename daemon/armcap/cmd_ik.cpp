@@ -2,6 +2,7 @@
 // trajectories from any motion-capture system (daemon/armcap/cli.md), read from a TRC file.
 #include <armcap/daemon/formats.h>
 #include <armcap/daemon/process_pipeline.h>
+#include <armcap/daemon/settings.h>
 #include <armcap/daemon/trajectory_pipeline.h>
 
 #include <CLI/CLI.hpp>

@@ -1,5 +1,6 @@
 // armcap process: the paper's whole offline pipeline on a recording (daemon/armcap/cli.md).
 #include <armcap/daemon/process_pipeline.h>
+#include <armcap/daemon/settings.h>
 
 #include <CLI/CLI.hpp>
 

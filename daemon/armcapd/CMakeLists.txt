@@ -5,7 +5,7 @@ armcap_library(daemon_core ROOT ${ARMCAP_DAEMON_INCLUDE}
           appliance_startup.cpp appliance_status.cpp appliance_storage_full.cpp appliance_calibration.cpp
           appliance_camera_check.cpp
           disk_reserve.cpp
-  PUBLIC daemon_storage daemon_system daemon_jobs daemon_pipeline hal_gpio hal_replay
+  PUBLIC daemon_storage daemon_system daemon_settings daemon_jobs daemon_pipeline hal_gpio hal_replay
   PRIVATE daemon_version)
 
 add_executable(armcapd main.cpp api_backend.cpp)

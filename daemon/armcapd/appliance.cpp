@@ -162,12 +162,18 @@ void Appliance::Impl::reload() {
   logInfo("SIGHUP: re-reading %s", configPath.c_str());
   if (configPath.empty()) return;
   try {
-    const DaemonConfig fresh = loadConfig(configPath);
-    ProcessSettings freshPipeline = pipelineSettingsFrom(configPath, fresh);
-    const std::string restart = applyLiveKeys(config, fresh);
+    const Settings fresh = loadSettings(configPath);
+    Settings running;
+    running.daemon = config;
     {
       std::lock_guard<std::mutex> lock(settingsMutex);
-      pipeline = freshPipeline;
+      running.processing = pipeline;
+    }
+    const std::string restart = applyLiveSettings(running, fresh);
+    config = running.daemon;
+    {
+      std::lock_guard<std::mutex> lock(settingsMutex);
+      pipeline = pipelineSettingsFrom(running);
     }
     applyMounting();  // the fresh settings carry none, and [subject] side may have changed
     setLogLevel(parseLogLevel(config.log.level));

@@ -18,6 +18,7 @@
 #include <armcap/daemon/notify.h>
 #include <armcap/daemon/process_pipeline.h>
 #include <armcap/daemon/sample_writer.h>
+#include <armcap/daemon/settings.h>
 #include <armcap/daemon/storage.h>
 #include <armcap/hal/gpio.h>
 #include <armcap/hal/leds.h>
@@ -42,12 +43,11 @@ double wallClockUnix();
 CameraSettings cameraSettingsFrom(const CameraConfig& c);
 /// [jobs] of the configuration as the job runner's settings.
 JobRunnerSettings jobSettingsFrom(const DaemonConfig& c);
-/// The pipeline's sections of the same file ([pipeline], [subject], [markers], ...), read by
-/// the loader `armcap process --config` uses, so both programs agree on every key. With
-/// loadConfig, the only check start-up makes on the file: run() and `armcapd --check-config`
-/// both call it, so that a file --check-config calls valid is one the daemon starts with.
-/// Throws ProcessError, one line naming file, line and key.
-ProcessSettings pipelineSettingsFrom(const std::string& configPath, const DaemonConfig& c);
+/// [gpio] of the configuration as the GPIO backend's settings.
+hal::GpioConfig gpioConfigFrom(const GpioConfig& c);
+/// The processing tables of the configuration file ([pipeline], [subject], [markers], ...,
+/// read by the same key table as `armcap process --config`), the markers' side from [subject].
+ProcessSettings pipelineSettingsFrom(const Settings& s);
 
 /// Threads: every member function runs on the event loop's thread; `pipeline` is shared
 /// with the job and capture threads under settingsMutex, `snapshot` with status() readers

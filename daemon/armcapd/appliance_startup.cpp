@@ -37,8 +37,6 @@ CameraSettings cameraSettingsFrom(const CameraConfig& c) {
   return s;
 }
 
-namespace {
-
 hal::GpioConfig gpioConfigFrom(const GpioConfig& c) {
   hal::GpioConfig g;
   g.backend = c.backend;
@@ -48,11 +46,12 @@ hal::GpioConfig gpioConfigFrom(const GpioConfig& c) {
   g.ledRecordingLine = c.ledRecordingLine;
   g.ledProcessingLine = c.ledProcessingLine;
   g.ledFaultLine = c.ledFaultLine;
+  g.buttonActiveLow = c.buttonActiveLow;
+  g.ledActiveLow = c.ledActiveLow;
+  g.debounce_s = c.debounce_s;
   g.control = c.control;
   return g;
 }
-
-}  // namespace
 
 JobRunnerSettings jobSettingsFrom(const DaemonConfig& c) {
   JobRunnerSettings s;
@@ -62,10 +61,9 @@ JobRunnerSettings jobSettingsFrom(const DaemonConfig& c) {
   return s;
 }
 
-ProcessSettings pipelineSettingsFrom(const std::string& configPath, const DaemonConfig& c) {
-  ProcessSettings p;
-  if (!configPath.empty()) loadProcessConfig(configPath, p);
-  p.markers.side = algo::parseSide(c.subject.side).value_or(algo::Side::Right);
+ProcessSettings pipelineSettingsFrom(const Settings& s) {
+  ProcessSettings p = s.processing;
+  p.markers.side = algo::parseSide(s.daemon.subject.side).value_or(algo::Side::Right);
   return p;
 }
 
@@ -249,9 +247,11 @@ int Appliance::Impl::run() {
   // 2. Storage; without a usable database the box runs on in Fault, with no threads.
   const bool haveStorage = openStorage();
 
-  // 3. Pipeline settings (the same file's [pipeline], [markers], ... sections).
+  // 3. Pipeline settings (the same file's [pipeline], [markers], ... tables).
   try {
-    pipeline = pipelineSettingsFrom(configPath, config);
+    Settings settings{config, {}};
+    if (!configPath.empty()) settings.processing = loadSettings(configPath).processing;
+    pipeline = pipelineSettingsFrom(settings);
   } catch (const std::exception& e) {
     logError("%s", e.what());
     return 1;

@@ -3,6 +3,7 @@
 #include <armcap/daemon/appliance.h>
 #include <armcap/daemon/config.h>
 #include <armcap/daemon/formats.h>
+#include <armcap/daemon/settings.h>
 #include <armcap/daemon/storage.h>
 #include <armcap/daemon/version.h>
 
@@ -85,6 +86,7 @@ int main(int argc, char** argv) {
   long long exportId = 0;
   std::string outDir;
   bool list = false;
+  bool printKeys = false;
   bool version = false;
   app.add_option("--config", configPath,
                  std::string("configuration file (default ") + kDefaultConfig + ")");
@@ -95,6 +97,9 @@ int main(int argc, char** argv) {
                  "report.json (and truth.csv for sim sessions), exit");
   app.add_option("--out", outDir, "output directory for --export");
   app.add_flag("--list", list, "list the stored sessions, exit");
+  app.add_flag("--print-keys", printKeys,
+               "print every configuration key (type, unit, range, default, SIGHUP) as a "
+               "Markdown table, exit");
   app.add_flag("--version", version, "print the version, exit");
   try {
     app.parse(argc, argv);
@@ -109,12 +114,15 @@ int main(int argc, char** argv) {
     std::printf("armcapd %s\n", armcap::kVersion);
     return 0;
   }
+  if (printKeys) {
+    std::fputs(formatSettingKeys().c_str(), stdout);
+    return 0;
+  }
   try {
     if (!checkPath.empty()) {
-      const DaemonConfig config = loadConfig(checkPath);
-      pipelineSettingsFrom(checkPath, config);  // [markers], [tracker], [depth]: as start-up
+      const Settings settings = loadSettings(checkPath);
       std::printf("# %s: valid; effective settings:\n%s", checkPath.c_str(),
-                  formatConfig(config).c_str());
+                  formatSettings(settings).c_str());
       return 0;
     }
     DaemonConfig config;

@@ -19,6 +19,6 @@ target_compile_definitions(daemon_pipeline PRIVATE ${ARMCAP_CAMERA_BACKEND_DEFIN
 target_link_libraries(daemon_pipeline PUBLIC algo_ik algo_signal algo_metrics daemon_formats
                       PRIVATE daemon_version nlohmann_json::nlohmann_json)
 # vision: camera frames -> tracker -> body-frame markers, and `armcap process` end to end.
-target_sources(daemon_pipeline PRIVATE marker_pipeline.cpp process_pipeline.cpp process_config.cpp
-                                       ik_config.cpp gravity_measurement.cpp)
-target_link_libraries(daemon_pipeline PUBLIC algo_vision algo_calibration PRIVATE tomlplusplus::tomlplusplus)
+target_sources(daemon_pipeline PRIVATE marker_pipeline.cpp process_pipeline.cpp
+                                       gravity_measurement.cpp)
+target_link_libraries(daemon_pipeline PUBLIC algo_vision algo_calibration)

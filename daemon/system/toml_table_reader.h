@@ -1,6 +1,7 @@
-// Internal to armcap's configuration readers (armcapd.toml, armcap-hub.toml): one TOML table
-// read key by key with one-line errors that name the file, the table and the key, and every
-// key left unread reported as unknown.
+// Internal to armcap's configuration readers (armcapd.toml's key table, settings.cpp, and
+// armcap-hub.toml): reading the file and its TOML, values as messages show them, and
+// TableReader, one table read key by key with one-line errors that name the file, the table
+// and the key, and every key left unread reported as unknown (armcap-hub.toml).
 #pragma once
 
 #include <armcap/daemon/config.h>
@@ -39,6 +40,21 @@ inline toml::table parseToml(const std::string& text, const std::string& fileNam
   }
 }
 
+/// A TOML value as an error message shows it: "abc" quoted, 2.5, true, "a table", ...
+inline std::string describeTomlValue(const toml::node& node) {
+  if (node.is_table()) return "a table";
+  if (node.is_array()) return "an array";
+  if (node.is_string()) return quoted(*node.value<std::string>());
+  if (node.is_boolean()) return *node.value<bool>() ? "true" : "false";
+  if (node.is_integer()) return std::to_string(*node.value<long long>());
+  if (node.is_floating_point()) {
+    char text[64];
+    std::snprintf(text, sizeof text, "%g", *node.value<double>());
+    return text;
+  }
+  return "a date or time";
+}
+
 // Reads one table, remembering which keys it consumed so that leftovers are reported.
 class TableReader {
  public:
@@ -54,7 +70,7 @@ class TableReader {
     const toml::node* node = find(key);
     if (!node) return;
     const auto value = node->value<std::string>();
-    if (!node->is_string() || !value) fail(key, "expected a string, got " + describe(*node));
+    if (!node->is_string() || !value) fail(key, "expected a string, got " + describeTomlValue(*node));
     if (allowed.size() > 0) {
       std::string choices;
       bool ok = false;
@@ -70,7 +86,7 @@ class TableReader {
   void number(const char* key, double& out, double min, double max) {
     const toml::node* node = find(key);
     if (!node) return;
-    if (!node->is_number()) fail(key, "expected a number, got " + describe(*node));
+    if (!node->is_number()) fail(key, "expected a number, got " + describeTomlValue(*node));
     const double value = *node->value<double>();
     if (!std::isfinite(value) || value < min || value > max) fail(key, rangeText(min, max, value));
     out = value;
@@ -85,7 +101,7 @@ class TableReader {
   void integer(const char* key, long long& out, long long min, long long max) {
     const toml::node* node = find(key);
     if (!node) return;
-    if (!node->is_integer()) fail(key, "expected an integer, got " + describe(*node));
+    if (!node->is_integer()) fail(key, "expected an integer, got " + describeTomlValue(*node));
     const long long value = *node->value<long long>();
     if (value < min || value > max) fail(key, rangeText(min, max, static_cast<double>(value)));
     out = value;
@@ -94,7 +110,7 @@ class TableReader {
   void boolean(const char* key, bool& out) {
     const toml::node* node = find(key);
     if (!node) return;
-    if (!node->is_boolean()) fail(key, "expected true or false, got " + describe(*node));
+    if (!node->is_boolean()) fail(key, "expected true or false, got " + describeTomlValue(*node));
     out = *node->value<bool>();
   }
 
@@ -111,20 +127,6 @@ class TableReader {
   const toml::node* find(const char* key) {
     seen_.insert(key);
     return table_ ? table_->get(key) : nullptr;
-  }
-
-  static std::string describe(const toml::node& node) {
-    if (node.is_table()) return "a table";
-    if (node.is_array()) return "an array";
-    if (node.is_string()) return quoted(*node.value<std::string>());
-    if (node.is_boolean()) return *node.value<bool>() ? "true" : "false";
-    if (node.is_integer()) return std::to_string(*node.value<long long>());
-    if (node.is_floating_point()) {
-      char text[64];
-      std::snprintf(text, sizeof text, "%g", *node.value<double>());
-      return text;
-    }
-    return "a date or time";
   }
 
   static std::string rangeText(double min, double max, double value) {

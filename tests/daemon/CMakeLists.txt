@@ -1,7 +1,7 @@
 # tests/daemon: armcapd's configuration, notify, event loop, storage, sessions, jobs, system.
 armcap_test(daemon_system_test
   SOURCES config_test.cpp notify_test.cpp event_loop_test.cpp
-  LIBS daemon_system
+  LIBS daemon_system daemon_settings
   LABELS unit)
 armcap_test(daemon_storage_test
   SOURCES storage_test.cpp

@@ -2,6 +2,7 @@
 // on the file, and the status snapshot right after a command (label system).
 #include <armcap/daemon/appliance.h>
 #include <armcap/daemon/config.h>
+#include <armcap/daemon/settings.h>
 
 #include "appliance_impl.h"
 

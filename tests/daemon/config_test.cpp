@@ -1,5 +1,6 @@
-// Tests of armcapd.toml parsing: defaults, every key, and one error line per bad input.
-#include <armcap/daemon/config.h>
+// Tests of armcapd.toml parsing: defaults, every key, and one error line per bad input
+// (`FILE:LINE: [table] key: what`; without LINE for a key the file lacks).
+#include <armcap/daemon/settings.h>
 
 #include <gtest/gtest.h>
 
@@ -8,7 +9,10 @@
 
 using armcap::daemon::ConfigError;
 using armcap::daemon::DaemonConfig;
+using armcap::daemon::formatSettings;
 using armcap::daemon::parseConfig;
+using armcap::daemon::parseSettings;
+using armcap::daemon::Settings;
 
 namespace {
 
@@ -93,7 +97,7 @@ level = "debug"
 
 TEST(Config, BadScheduleNamesKeyAndValue) {
   EXPECT_EQ(errorOf("[jobs]\nschedule = \"1am\"\n"),
-            "armcapd.toml: [jobs] schedule: expected \"HH:MM-HH:MM\" or \"immediate\", got "
+            "armcapd.toml:2: [jobs] schedule: expected \"HH:MM-HH:MM\" or \"immediate\", got "
             "\"1am\"");
   EXPECT_NE(errorOf("[jobs]\nschedule = \"25:00-05:00\"\n"), "");
   EXPECT_NE(errorOf("[jobs]\nschedule = \"01:60-05:00\"\n"), "");
@@ -119,25 +123,25 @@ TEST(Config, SimulatedMountingAndCalibrationSheet) {
 
 TEST(Config, EveryKindOfErrorIsOneLineNamingTheKey) {
   EXPECT_EQ(errorOf("[camera]\nbackend = \"kinect\"\n"),
-            "armcapd.toml: [camera] backend: expected \"openni2\" | \"freenect\" | \"replay\" | "
+            "armcapd.toml:2: [camera] backend: expected \"openni2\" | \"freenect\" | \"replay\" | "
             "\"sim\", got \"kinect\"");
-  EXPECT_EQ(errorOf("[camera]\nbakend = \"sim\"\n"), "armcapd.toml: [camera] bakend: unknown key");
+  EXPECT_EQ(errorOf("[camera]\nbakend = \"sim\"\n"), "armcapd.toml:2: [camera] bakend: unknown key");
   EXPECT_EQ(errorOf("[camera]\nturn_deg = 40\n"),
-            "armcapd.toml: [camera] turn_deg: expected a value in [-30, 30], got 40");
-  EXPECT_EQ(errorOf("[cameras]\n"), "armcapd.toml: [cameras]: unknown table");
-  EXPECT_EQ(errorOf("camera = 3\n"), "armcapd.toml: camera: expected a table [camera]");
+            "armcapd.toml:2: [camera] turn_deg: expected a value in [-30, 30], got 40");
+  EXPECT_EQ(errorOf("[cameras]\n"), "armcapd.toml:1: [cameras]: unknown table");
+  EXPECT_EQ(errorOf("camera = 3\n"), "armcapd.toml:1: camera: expected a table [camera]");
   EXPECT_EQ(errorOf("[session]\nmax_duration_s = \"long\"\n"),
-            "armcapd.toml: [session] max_duration_s: expected a number, got \"long\"");
+            "armcapd.toml:2: [session] max_duration_s: expected a number, got \"long\"");
   EXPECT_EQ(errorOf("[session]\nmax_duration_s = -5\n"),
-            "armcapd.toml: [session] max_duration_s: expected a value in [1, 86400], got -5");
+            "armcapd.toml:2: [session] max_duration_s: expected a value in [1, 86400], got -5");
   EXPECT_EQ(errorOf("[session]\nkeep_recording = 1\n"),
-            "armcapd.toml: [session] keep_recording: expected true or false, got 1");
+            "armcapd.toml:2: [session] keep_recording: expected true or false, got 1");
   EXPECT_EQ(errorOf("[jobs]\nmax_tries = 2.5\n"),
-            "armcapd.toml: [jobs] max_tries: expected an integer, got 2.5");
+            "armcapd.toml:2: [jobs] max_tries: expected an integer, got 2.5");
   EXPECT_EQ(errorOf("[api]\nlisten = \"localhost\"\n"),
-            "armcapd.toml: [api] listen: expected \"ADDRESS:PORT\", got \"localhost\"");
+            "armcapd.toml:2: [api] listen: expected \"ADDRESS:PORT\", got \"localhost\"");
   EXPECT_EQ(errorOf("[api]\nlisten = \"127.0.0.1:70000\"\n"),
-            "armcapd.toml: [api] listen: port \"70000\" is not a number in 0-65535 (0 picks a "
+            "armcapd.toml:2: [api] listen: port \"70000\" is not a number in 0-65535 (0 picks a "
             "free port)");
   EXPECT_EQ(errorOf("[api]\ntls_cert = \"/c.pem\"\n"),
             "armcapd.toml: [api] tls_key: tls_cert and tls_key must be set together");
@@ -146,7 +150,7 @@ TEST(Config, EveryKindOfErrorIsOneLineNamingTheKey) {
   EXPECT_EQ(errorOf("[gpio]\nbackend = \"sim\"\n"),
             "armcapd.toml: [gpio] control: backend \"sim\" needs control = \"PATH\" (a FIFO)");
   EXPECT_EQ(errorOf("[camera]\nbackend = \"freenect\"\ndevice = \"1d27/0601@2/5\"\n"),
-            "armcapd.toml: [camera] device: backend \"freenect\" takes a device index \"0\" .. "
+            "armcapd.toml:3: [camera] device: backend \"freenect\" takes a device index \"0\" .. "
             "\"999\" (or \"\" = the first), got \"1d27/0601@2/5\"");
   EXPECT_NE(errorOf("[camera]\nbackend = \"freenect\"\ndevice = \"-1\"\n"), "");
   EXPECT_NE(errorOf("[camera]\nbackend = \"freenect\"\ndevice = \"1000\"\n"), "");
@@ -154,16 +158,16 @@ TEST(Config, EveryKindOfErrorIsOneLineNamingTheKey) {
   EXPECT_EQ(errorOf("[camera]\nbackend = \"openni2\"\ndevice = \"1d27/0601@2/5\"\n"), "");
   // subject 0 passed the check and start-up then failed to build the sim camera's scene.
   EXPECT_EQ(errorOf("[camera]\nsubject = 0\n"),
-            "armcapd.toml: [camera] subject: expected a value in [1, 1e+06], got 0");
+            "armcapd.toml:2: [camera] subject: expected a value in [1, 1e+06], got 0");
   EXPECT_EQ(errorOf("[storage]\nbatch_interval_s = 2\n"),
-            "armcapd.toml: [storage] batch_interval_s: expected a value in [0.01, 1], got 2");
+            "armcapd.toml:2: [storage] batch_interval_s: expected a value in [0.01, 1], got 2");
   EXPECT_EQ(errorOf("[subject]\nside = \"both\"\n"),
-            "armcapd.toml: [subject] side: expected \"right\" | \"left\", got \"both\"");
+            "armcapd.toml:2: [subject] side: expected \"right\" | \"left\", got \"both\"");
   EXPECT_EQ(errorOf("[pipeline]\nfilter_cutoff_hz = 20\n"),
-            "armcapd.toml: [pipeline] filter_cutoff_hz: must be below half of resample_rate_hz "
+            "armcapd.toml:2: [pipeline] filter_cutoff_hz: must be below half of resample_rate_hz "
             "(Nyquist)");
   EXPECT_EQ(errorOf("[log]\nlevel = \"loud\"\n"),
-            "armcapd.toml: [log] level: expected \"error\" | \"warning\" | \"info\" | \"debug\", "
+            "armcapd.toml:2: [log] level: expected \"error\" | \"warning\" | \"info\" | \"debug\", "
             "got \"loud\"");
   // TOML syntax errors carry the line number.
   EXPECT_EQ(errorOf("[jobs]\nschedule = \n").rfind("armcapd.toml:2: ", 0), 0u);
@@ -181,26 +185,26 @@ TEST(Config, ListenAddressFormIsCheckedAtLoad) {
                            "armcap-1.clinic.example.org:8443", "a:1"})
     EXPECT_EQ(listenError(good), "") << good;
   EXPECT_EQ(listenError("not an address:8080"),
-            "armcapd.toml: [api] listen: address \"not an address\" is not an IPv4 address, a "
+            "armcapd.toml:2: [api] listen: address \"not an address\" is not an IPv4 address, a "
             "bracketed IPv6 address or a host name");
   EXPECT_EQ(listenError("10.0.0.300:80"),
-            "armcapd.toml: [api] listen: address \"10.0.0.300\" is not an IPv4 address, a "
+            "armcapd.toml:2: [api] listen: address \"10.0.0.300\" is not an IPv4 address, a "
             "bracketed IPv6 address or a host name");
   EXPECT_EQ(listenError("::1:8080"),
-            "armcapd.toml: [api] listen: address \"::1\": an IPv6 address goes in brackets, as "
+            "armcapd.toml:2: [api] listen: address \"::1\": an IPv6 address goes in brackets, as "
             "in \"[::1]:8080\"");
   EXPECT_EQ(listenError("[::g]:8080"),
-            "armcapd.toml: [api] listen: address \"[::g]\" is not a bracketed IPv6 address such "
+            "armcapd.toml:2: [api] listen: address \"[::g]\" is not a bracketed IPv6 address such "
             "as \"[::1]\"");
   EXPECT_EQ(listenError("[::1]"),
-            "armcapd.toml: [api] listen: expected \"ADDRESS:PORT\", got \"[::1]\"");
+            "armcapd.toml:2: [api] listen: expected \"ADDRESS:PORT\", got \"[::1]\"");
   EXPECT_EQ(listenError(":8080"),
-            "armcapd.toml: [api] listen: expected \"ADDRESS:PORT\", got \":8080\"");
+            "armcapd.toml:2: [api] listen: expected \"ADDRESS:PORT\", got \":8080\"");
   EXPECT_EQ(listenError("127.0.0.1:"),
-            "armcapd.toml: [api] listen: port \"\" is not a number in 0-65535 (0 picks a free "
+            "armcapd.toml:2: [api] listen: port \"\" is not a number in 0-65535 (0 picks a free "
             "port)");
   EXPECT_EQ(listenError("127.0.0.1:-1"),
-            "armcapd.toml: [api] listen: port \"-1\" is not a number in 0-65535 (0 picks a free "
+            "armcapd.toml:2: [api] listen: port \"-1\" is not a number in 0-65535 (0 picks a free "
             "port)");
   // Host-name syntax: labels of 1-63 letters, digits and hyphens, no hyphen at either end,
   // the last label not all digits (a mistyped IPv4 address), 253 characters in all.
@@ -240,20 +244,19 @@ TEST(Config, MissingFileIsAnError) {
 }
 
 TEST(Config, FormattedConfigParsesBackToTheSameSettings) {
-  DaemonConfig c =
-      parseConfig("[jobs]\nschedule = \"22:30-02:00\"\n[camera]\nbackend = \"sim\"\n", "a.toml");
-  const std::string text = armcap::daemon::formatConfig(c);
-  const DaemonConfig again = parseConfig(text, "formatted.toml");
-  EXPECT_EQ(armcap::daemon::formatConfig(again), text);
+  const Settings c = parseSettings(
+      "[jobs]\nschedule = \"22:30-02:00\"\n[camera]\nbackend = \"sim\"\n", "a.toml");
+  const std::string text = formatSettings(c);
+  const Settings again = parseSettings(text, "formatted.toml");
+  EXPECT_EQ(formatSettings(again), text);
   EXPECT_NE(text.find("schedule = \"22:30-02:00\""), std::string::npos);
 }
 
 TEST(Config, ShippedConfigFileParses) {
   const std::string path = std::string(ARMCAP_TEST_DATA_DIR) + "/../../config/armcapd.toml";
-  const DaemonConfig c = armcap::daemon::loadConfig(path);
+  const Settings c = armcap::daemon::loadSettings(path);
   // The shipped file documents the defaults: it must equal an empty file.
-  EXPECT_EQ(armcap::daemon::formatConfig(c),
-            armcap::daemon::formatConfig(parseConfig("", "empty.toml")));
+  EXPECT_EQ(formatSettings(c), formatSettings(parseSettings("", "empty.toml")));
 }
 
 TEST(ScheduleWindow, InsideAndWrapping) {
@@ -276,14 +279,14 @@ TEST(ScheduleWindow, InsideAndWrapping) {
 }
 
 TEST(Config, LiveKeysApplyAndOthersAreReported) {
-  DaemonConfig running = parseConfig("", "a.toml");
-  const DaemonConfig fresh = parseConfig(
+  Settings running = parseSettings("", "a.toml");
+  const Settings fresh = parseSettings(
       "[jobs]\nschedule = \"immediate\"\n[camera]\nbackend = \"sim\"\n[session]\nmax_duration_s "
       "= 60\n",
       "b.toml");
-  const std::string restart = armcap::daemon::applyLiveKeys(running, fresh);
-  EXPECT_TRUE(running.jobs.window.immediate);
-  EXPECT_DOUBLE_EQ(running.session.maxDuration_s, 60);
-  EXPECT_EQ(running.camera.backend, "openni2");  // needs a restart
+  const std::string restart = armcap::daemon::applyLiveSettings(running, fresh);
+  EXPECT_TRUE(running.daemon.jobs.window.immediate);
+  EXPECT_DOUBLE_EQ(running.daemon.session.maxDuration_s, 60);
+  EXPECT_EQ(running.daemon.camera.backend, "openni2");  // needs a restart
   EXPECT_EQ(restart, "[camera]");
 }

@@ -27,22 +27,9 @@ armcap_fuzz_target(trc SOURCES fuzz_trc.cpp LIBS daemon_formats)
 armcap_fuzz_target(vicon_csv SOURCES fuzz_vicon_csv.cpp LIBS daemon_formats)
 armcap_fuzz_target(angles_csv SOURCES fuzz_angles_csv.cpp LIBS daemon_formats)
 armcap_fuzz_target(mot SOURCES fuzz_mot.cpp LIBS daemon_formats)
-armcap_fuzz_target(config SOURCES fuzz_config.cpp LIBS daemon_system)
+armcap_fuzz_target(config SOURCES fuzz_config.cpp LIBS daemon_settings)
 armcap_fuzz_target(recording SOURCES fuzz_recording.cpp LIBS hal_replay)
-# loadProcessConfig is compiled in from its source files (with the [ik] table's) rather than
-# linking all of daemon_pipeline (vision, IK, the simulator, OpenNI2): the fuzz build stays
-# small on 2 cores. It needs the layers' headers (settings structs), toml++ and algo_vision
-# (depth sampling names).
-armcap_fuzz_target(process_config
-  SOURCES fuzz_process_config.cpp ${PROJECT_SOURCE_DIR}/daemon/pipeline/process_config.cpp
-          ${PROJECT_SOURCE_DIR}/daemon/pipeline/ik_config.cpp
-  LIBS algo_vision tomlplusplus::tomlplusplus)
-set(process_config_includes ${PROJECT_SOURCE_DIR}/algo/include ${PROJECT_SOURCE_DIR}/hal/include
-                            ${PROJECT_SOURCE_DIR}/daemon/include)
-target_include_directories(fuzz_replay_process_config PRIVATE ${process_config_includes})
-if(ARMCAP_FUZZ)
-  target_include_directories(fuzz_process_config PRIVATE ${process_config_includes})
-endif()
+armcap_fuzz_target(process_config SOURCES fuzz_process_config.cpp LIBS daemon_settings)
 # The REST API over a loopback socket (daemon/api has no in-process request entry point).
 if(TARGET daemon_api)
   armcap_fuzz_target(api SOURCES fuzz_api.cpp LIBS daemon_api daemon_storage)
@@ -59,11 +46,11 @@ armcap_test(fuzz_regressions_recording_test
   LABELS unit)
 armcap_test(fuzz_regressions_config_test
   SOURCES regressions/config_regression_test.cpp
-  LIBS daemon_system
+  LIBS daemon_settings
   LABELS unit)
 armcap_test(fuzz_regressions_process_config_test
   SOURCES regressions/process_config_regression_test.cpp
-  LIBS daemon_pipeline
+  LIBS daemon_settings
   LABELS unit)
 if(TARGET daemon_api)
   armcap_test(fuzz_regressions_api_test

@@ -1,31 +1,32 @@
-// Fuzz target: armcapd's configuration parser (parseConfig), and --check-config's output.
+// Fuzz target: the configuration file's reader (parseSettings), and --check-config's output.
 //
-// Contract (config.h): any text parses or throws ConfigError. What --check-config prints
-// (formatConfig: every key, effective values) is itself a valid configuration that parses
+// Contract (settings.h): any text parses or throws ConfigError. What --check-config prints
+// (formatSettings: every key, effective values) is itself a valid configuration that parses
 // to the same settings, and applying it live to the defaults works.
-#include <armcap/daemon/config.h>
+#include <armcap/daemon/settings.h>
 
 #include "fuzz_support.h"
 
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   using namespace armcap::daemon;
-  DaemonConfig config;
+  Settings settings;
   try {
-    config = parseConfig(armcap::fuzz::asText(data, size), "fuzz.toml");
+    settings = parseSettings(armcap::fuzz::asText(data, size), "fuzz.toml");
   } catch (const ConfigError&) {
     return 0;
   }
-  const std::string shown = formatConfig(config);
-  DaemonConfig again;
+  const std::string shown = formatSettings(settings);
+  Settings again;
   try {
-    again = parseConfig(shown, "check-config.toml");
+    again = parseSettings(shown, "check-config.toml");
   } catch (const ConfigError& e) {
-    armcap::fuzz::propertyFailed(std::string("formatConfig output does not parse: ") + e.what() +
-                                 "\n" + shown);
+    armcap::fuzz::propertyFailed(std::string("formatSettings output does not parse: ") +
+                                 e.what() + "\n" + shown);
   }
-  if (formatConfig(again) != shown)
-    armcap::fuzz::propertyFailed("formatConfig -> parseConfig -> formatConfig changed:\n" + shown);
-  DaemonConfig running;
-  (void)applyLiveKeys(running, config);
+  if (formatSettings(again) != shown)
+    armcap::fuzz::propertyFailed("formatSettings -> parseSettings -> formatSettings changed:\n" +
+                                 shown);
+  Settings running;
+  (void)applyLiveSettings(running, settings);
   return 0;
 }

@@ -1,8 +1,8 @@
 // Fuzz target: the pipeline TOML of `armcap process --config` (loadProcessConfig).
 //
-// Contract (process_pipeline.h): any file loads or throws ProcessError naming the setting.
+// Contract (settings.h): any file loads or throws ProcessError naming the setting.
 // loadProcessConfig reads a path, so each input is written to one scratch file first.
-#include <armcap/daemon/process_pipeline.h>
+#include <armcap/daemon/settings.h>
 
 #include "fuzz_support.h"
 

@@ -4,7 +4,7 @@ armcap_test(test_ik_windowed SOURCES test_ik_windowed.cpp LIBS algo_ik LABELS un
 armcap_test(test_ik_occlusion SOURCES test_ik_occlusion.cpp LIBS algo_ik LABELS unit TIMEOUT 120)
 armcap_test(test_ik_constraints SOURCES test_ik_constraints.cpp LIBS algo_ik LABELS unit TIMEOUT 120)
 armcap_test(test_ik_fast_movement SOURCES test_ik_fast_movement.cpp LIBS algo_ik algo_signal LABELS unit TIMEOUT 120)
-armcap_test(test_ik_config SOURCES test_ik_config.cpp LIBS daemon_pipeline LABELS unit)
+armcap_test(test_ik_config SOURCES test_ik_config.cpp LIBS daemon_settings LABELS unit)
 armcap_test(test_ik_vicon SOURCES test_ik_vicon.cpp LIBS daemon_pipeline daemon_formats LABELS golden TIMEOUT 120)
 armcap_test(test_trajectory_stage SOURCES test_trajectory_stage.cpp
             LIBS daemon_pipeline daemon_formats algo_ik nlohmann_json::nlohmann_json LABELS unit TIMEOUT 120)

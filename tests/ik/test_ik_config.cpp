@@ -1,6 +1,6 @@
 // The [ik] table (joint ranges, velocity and torque limits) as armcapd, `armcap process
-// --config` and `armcap ik --config` read it (loadProcessConfig -> readIkTable).
-#include <armcap/daemon/process_pipeline.h>
+// --config` and `armcap ik --config` read it (loadProcessConfig, the key table of settings.h).
+#include <armcap/daemon/settings.h>
 
 #include <gtest/gtest.h>
 #include <unistd.h>

@@ -1,6 +1,6 @@
 // Regressions of loadProcessConfig found while writing fuzz_process_config: values that were
 // accepted silently and must be refused with a ProcessError naming the key.
-#include <armcap/daemon/process_pipeline.h>
+#include <armcap/daemon/settings.h>
 
 #include <gtest/gtest.h>
 #include <unistd.h>

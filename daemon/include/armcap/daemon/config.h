@@ -1,4 +1,5 @@
-// armcapd's configuration: one TOML file (daemon/daemon.md) parsed into plain structs.
+// armcapd's own tables of the configuration file (daemon/daemon.md) as plain structs; the key
+// table that fills them (and the processing tables) is settings.h's.
 #pragma once
 
 #include <stdexcept>
@@ -7,7 +8,7 @@
 namespace armcap::daemon {
 
 /// A configuration file that cannot be used: what() is one line naming the file and the key,
-/// e.g. `armcapd.toml: [jobs] schedule: expected "HH:MM-HH:MM" or "immediate", got "1am"`.
+/// e.g. `armcapd.toml:12: [jobs] schedule: expected "HH:MM-HH:MM" or "immediate", got "1am"`.
 class ConfigError : public std::runtime_error {
  public:
   using std::runtime_error::runtime_error;
@@ -48,6 +49,9 @@ struct GpioConfig {
   int ledProcessingLine = 24;
   int ledFaultLine = 25;
   std::string control;  ///< sim: FIFO the daemon creates; the line "press" presses the button
+  bool buttonActiveLow = true;  ///< hal::GpioConfig::buttonActiveLow (pull-up wiring)
+  bool ledActiveLow = false;    ///< hal::GpioConfig::ledActiveLow (sinking wiring)
+  double debounce_s = 0.03;     ///< hal::GpioConfig::debounce_s
   /// A press held this long starts a calibration (fired while still held); shorter ones
   /// start or stop a session.
   double longPress_s = 3.0;
@@ -127,24 +131,12 @@ struct SubjectConfig {
   std::string sex = "male";  ///< "male" | "female"
 };
 
-/// [pipeline]: the offline signal chain and IK, shared with `armcap process --config`, whose
-/// loader (loadProcessConfig, process_pipeline.h) maps them onto TrajectorySettings; the
-/// daemon reads the same file with it for [pipeline], [subject], [markers], [tracker] and
-/// [depth]. Here they are checked and shown by --check-config.
-struct PipelineConfig {
-  double resampleRate_Hz = 30;  ///< uniform rate after resampling (paper: 30 Hz)
-  double maxGap_s = 0;          ///< gaps shorter are spline-filled; 0 = key absent: 5 samples
-  double filterCutoff_Hz = 6;   ///< zero-phase Butterworth low-pass cut-off
-  int filterOrder = 2;          ///< Butterworth order per pass (run forward and backward)
-  int ikWindowSamples = 10;     ///< free samples per windowed SLSQP refinement
-};
-
 /// [log]: journald priorities; messages above the level are dropped.
 struct LogConfig {
   std::string level = "info";  ///< "error" | "warning" | "info" | "debug"
 };
 
-/// The whole file. Defaults are the values documented in config/armcapd.toml.
+/// armcapd's tables. Defaults are the values documented in config/armcapd.toml.
 struct DaemonConfig {
   CameraConfig camera;
   GpioConfig gpio;
@@ -154,7 +146,6 @@ struct DaemonConfig {
   JobsConfig jobs;
   SessionConfig session;
   SubjectConfig subject;
-  PipelineConfig pipeline;
   LogConfig log;
 
   /// STATE_DIR/armcap.db
@@ -162,20 +153,5 @@ struct DaemonConfig {
   /// session.recordingDir or STATE_DIR/recordings
   std::string recordingsPath() const;
 };
-
-/// Reads and checks a configuration file. Throws ConfigError naming the file and key for an
-/// unreadable file, a TOML syntax error, an unknown table or key, or a bad value.
-DaemonConfig loadConfig(const std::string& path);
-
-/// Same, from text; fileName is only used in messages.
-DaemonConfig parseConfig(const std::string& text, const std::string& fileName);
-
-/// The effective settings as TOML (every key, defaults filled in): `armcapd --check-config`.
-std::string formatConfig(const DaemonConfig& config);
-
-/// Keys that SIGHUP applies live; every other change needs a restart (see armcapd.toml).
-/// Copies the live keys of `fresh` into `running` and returns the names of keys that
-/// differ but need a restart ("camera.backend", ...), so the daemon can log them.
-std::string applyLiveKeys(DaemonConfig& running, const DaemonConfig& fresh);
 
 }  // namespace armcap::daemon

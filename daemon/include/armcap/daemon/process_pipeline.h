@@ -33,7 +33,7 @@ struct SubjectOverrides {
   std::optional<algo::Sex> sex;
 };
 
-/// Everything `armcap process` can be told (TOML --config: see loadProcessConfig).
+/// Everything `armcap process` can be told (TOML --config: loadProcessConfig, settings.h).
 struct ProcessSettings {
   MarkerPipelineSettings markers;  ///< [markers], [tracker], [depth]
   TrajectorySettings trajectory;   ///< [pipeline]
@@ -51,20 +51,6 @@ struct ProcessSettings {
   /// body_from_camera ("" = none: gravity from the depth planes, else the default mounting).
   std::string mountingPath;
 };
-
-/// Reads a TOML file into settings (values absent from the file keep what settings holds).
-/// Sections: [pipeline] resample_rate_hz, max_gap_s, filter_cutoff_hz, filter_order,
-/// ik_window_samples (the keys of config/armcapd.toml); [subject] side, upper_arm_length_m,
-/// forearm_length_m, height_m, mass_kg, sex (0 lengths = estimate; into settings.subject,
-/// which a recording's subject.json overrides key by key); [markers] dictionary,
-/// shoulder_id, elbow_id, hand_id, size_m; [tracker] reanchor_every_frames, roi_upsample,
-/// roi_margin_sides, full_frame_search_every_frames, max_features, min_tracked_points,
-/// forward_backward_max_px; [depth] sampling ("plane" | "median" | "paper"), quad_scale,
-/// outlier_threshold_m; [ik] joint ranges, velocity and torque limits (readIkTable of
-/// daemon/pipeline/ik_config.h, documented in config/armcapd.toml). Other sections (the daemon's)
-/// are ignored, so armcapd.toml works as is; an unknown key in these sections or a bad value throws
-/// ProcessError naming it.
-void loadProcessConfig(const std::string& path, ProcessSettings& settings);
 
 /// Host time spent per step of processRecording, seconds.
 struct ProcessTimings {
