@@ -222,6 +222,26 @@ TEST(ArmcapdStartup, CameraDeviceReachesTheBackendItNames) {
   EXPECT_EQ(cameraSettingsFrom(openni2.camera).openni2.uri, "1d27/0601@2/5");
 }
 
+// [gpio]'s wiring keys reach hal::GpioConfig, and their defaults are the HAL's.
+TEST(ArmcapdStartup, GpioWiringReachesTheHal) {
+  const armcap::hal::GpioConfig halDefaults;
+  const armcap::hal::GpioConfig defaults = gpioConfigFrom(parseConfig("", "g.toml").gpio);
+  EXPECT_EQ(defaults.buttonActiveLow, halDefaults.buttonActiveLow);
+  EXPECT_EQ(defaults.ledActiveLow, halDefaults.ledActiveLow);
+  EXPECT_DOUBLE_EQ(defaults.debounce_s, halDefaults.debounce_s);
+  EXPECT_EQ(defaults.buttonLine, halDefaults.buttonLine);
+  EXPECT_EQ(defaults.chip, halDefaults.chip);
+  const armcap::hal::GpioConfig wired = gpioConfigFrom(
+      parseConfig("[gpio]\nbutton_active_low = false\nled_active_low = true\ndebounce_s = 0.08\n"
+                  "button_line = 5\n",
+                  "g.toml")
+          .gpio);
+  EXPECT_FALSE(wired.buttonActiveLow);
+  EXPECT_TRUE(wired.ledActiveLow);
+  EXPECT_DOUBLE_EQ(wired.debounce_s, 0.08);
+  EXPECT_EQ(wired.buttonLine, 5);
+}
+
 // The simulated camera's mounting and calibration sheet reach both of its scenes.
 TEST(ArmcapdStartup, SimMountingAndSheetReachTheSimulatedCamera) {
   const DaemonConfig c = parseConfig(

@@ -5,6 +5,8 @@
 #include <gtest/gtest.h>
 
 #include <fstream>
+#include <iterator>
+#include <sstream>
 #include <string>
 
 using armcap::daemon::ConfigError;
@@ -91,7 +93,9 @@ level = "debug"
   EXPECT_DOUBLE_EQ(c.subject.upperArmLength_m, 0.3);
   EXPECT_DOUBLE_EQ(c.subject.mass_kg, 80);
   EXPECT_EQ(c.subject.sex, "female");
-  EXPECT_DOUBLE_EQ(c.pipeline.filterCutoff_Hz, 5);
+  EXPECT_DOUBLE_EQ(parseSettings("[pipeline]\nfilter_cutoff_hz = 5\n", "armcapd.toml")
+                       .processing.trajectory.signal.lowPass.cutoff_Hz,
+                   5);  // the processing tables fill the pipeline's own structs
   EXPECT_EQ(c.log.level, "debug");
 }
 
@@ -289,4 +293,138 @@ TEST(Config, LiveKeysApplyAndOthersAreReported) {
   EXPECT_DOUBLE_EQ(running.daemon.session.maxDuration_s, 60);
   EXPECT_EQ(running.daemon.camera.backend, "openni2");  // needs a restart
   EXPECT_EQ(restart, "[camera]");
+}
+
+namespace {
+
+std::string fileText(const std::string& path) {
+  std::ifstream in(path);
+  return std::string(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>());
+}
+
+}  // namespace
+
+// daemon/daemon.md holds `armcapd --print-keys`' rows, and config/armcapd.toml shows every
+// key in its table: a key added to the table and not documented fails here.
+TEST(SettingKeys, DaemonMdAndTheShippedFileShowEveryKey) {
+  const std::string repo = std::string(ARMCAP_TEST_DATA_DIR) + "/../..";
+  const std::string daemonMd = fileText(repo + "/daemon/daemon.md");
+  const std::string shipped = fileText(repo + "/config/armcapd.toml");
+  ASSERT_FALSE(daemonMd.empty());
+  ASSERT_FALSE(shipped.empty());
+  std::istringstream rows(armcap::daemon::formatSettingKeys());
+  int rowCount = 0;
+  for (std::string row; std::getline(rows, row); ++rowCount)
+    EXPECT_NE(daemonMd.find(row + "\n"), std::string::npos) << "daemon/daemon.md lacks " << row;
+  EXPECT_EQ(rowCount, 2 + static_cast<int>(armcap::daemon::settingKeys().size()));
+  for (const armcap::daemon::SettingKey& key : armcap::daemon::settingKeys()) {
+    const size_t table = shipped.find("\n[" + key.table + "]");
+    ASSERT_NE(table, std::string::npos) << key.table;
+    const size_t next = shipped.find("\n[", table + 1);
+    const size_t line = shipped.find("\n" + key.name + " = ", table);
+    EXPECT_TRUE(line != std::string::npos && line < next)
+        << "config/armcapd.toml: [" << key.table << "] lacks " << key.name;
+  }
+}
+
+TEST(SettingKeys, EveryKeyHasItsDescription) {
+  for (const armcap::daemon::SettingKey& key : armcap::daemon::settingKeys()) {
+    SCOPED_TRACE(key.table + "." + key.name);
+    EXPECT_FALSE(key.meaning.empty());
+    EXPECT_FALSE(key.defaultValue.empty());
+    if (key.type == "number" || key.type == "integer" || key.type == "choice")
+      EXPECT_FALSE(key.range.empty());
+    // A default lies in its own range: the empty file is valid.
+    EXPECT_EQ(errorOf("[" + key.table + "]\n" + key.name + " = " + key.defaultValue + "\n"), "");
+  }
+}
+
+// The processing tables, read by the same table: every kind of key in its units, and the
+// printed settings read back to the same values.
+TEST(Settings, ProcessingTablesFillThePipelinesStructsAndPrintBack) {
+  const Settings s = parseSettings(R"(
+[subject]
+side = "left"
+mass_kg = 62.5
+[pipeline]
+resample_rate_hz = 25
+max_gap_s = 0.4
+filter_order = 4
+[ik]
+elbow_range_deg = [5, 140]
+max_velocity_deg_s = 180
+enforce_torque_limit = false
+[markers]
+hand_id = 7
+size_m = 0.04
+[tracker]
+roi_upsample = 3
+[depth]
+sampling = "median"
+)",
+                                   "armcapd.toml");
+  const armcap::daemon::ProcessSettings& p = s.processing;
+  EXPECT_EQ(s.daemon.subject.side, "left");
+  ASSERT_TRUE(p.subject.side.has_value());
+  EXPECT_EQ(*p.subject.side, armcap::algo::Side::Left);
+  ASSERT_TRUE(p.subject.mass_kg.has_value());
+  EXPECT_DOUBLE_EQ(*p.subject.mass_kg, 62.5);
+  EXPECT_FALSE(p.subject.height_m.has_value());  // absent: under subject.json, not set
+  EXPECT_DOUBLE_EQ(p.trajectory.signal.resample.rate_Hz, 25);
+  EXPECT_EQ(p.trajectory.signal.gapFill.maxGap_samples, 10);  // 0.4 s at 25 Hz
+  EXPECT_EQ(p.trajectory.signal.lowPass.order, 4);
+  EXPECT_NEAR(p.trajectory.ik.minAngle_rad[3], armcap::algo::deg2rad(5), 1e-12);
+  EXPECT_NEAR(p.trajectory.ik.maxAngle_rad[3], armcap::algo::deg2rad(140), 1e-12);
+  EXPECT_NEAR(p.trajectory.ik.maxJointVelocity_radps, armcap::algo::deg2rad(180), 1e-12);
+  EXPECT_FALSE(p.trajectory.ik.enforceTorqueLimit);
+  EXPECT_EQ(p.markers.tracker.markers.handId, 7);
+  EXPECT_DOUBLE_EQ(p.markers.tracker.markers.markerSize_m, 0.04);
+  EXPECT_EQ(p.markers.tracker.roiUpsample, 3);
+  EXPECT_EQ(p.markers.depth.sampling, armcap::algo::DepthSampling::QuadMedian);
+
+  const std::string shown = formatSettings(s);
+  EXPECT_NE(shown.find("\nmax_gap_s = 0.4\n"), std::string::npos) << shown;
+  EXPECT_NE(shown.find("\nelbow_range_deg = [5.0, 140.0]\n"), std::string::npos) << shown;
+  const Settings again = parseSettings(shown, "check-config.toml");
+  EXPECT_EQ(formatSettings(again), shown);
+  EXPECT_EQ(again.processing.trajectory.signal.gapFill.maxGap_samples, 10);
+  EXPECT_NEAR(again.processing.trajectory.ik.maxJointVelocity_radps,
+              armcap::algo::deg2rad(180), 1e-12);
+  EXPECT_EQ(again.processing.markers.depth.sampling, armcap::algo::DepthSampling::QuadMedian);
+  // Errors in the processing tables have the same form as the daemon's.
+  EXPECT_EQ(errorOf("[tracker]\n\nroi_upsample = 9\n"),
+            "armcapd.toml:3: [tracker] roi_upsample: expected a value in [1, 8], got 9");
+  EXPECT_EQ(errorOf("[depth]\nsampling = \"mean\"\n"),
+            "armcapd.toml:2: [depth] sampling: expected \"plane\" | \"median\" | \"paper\", got "
+            "\"mean\"");
+}
+
+// SIGHUP's split comes from each key's flag: a restart key of a table with live keys is named
+// alone; live keys of every table are copied, [subject]'s "given in the file" included.
+TEST(Settings, LiveKeysOfEveryTableApplyAndRestartKeysAreNamed) {
+  Settings running = parseSettings("[subject]\nmass_kg = 90\n", "a.toml");
+  const Settings fresh = parseSettings(
+      "[session]\nkeep_recording = true\nmax_duration_s = 30\n[ik]\nmax_torque_nm = 40\n"
+      "[tracker]\nmax_features = 12\n[gpio]\ndebounce_s = 0.05\n[api]\nmax_connections = 64\n",
+      "b.toml");
+  const std::string restart = armcap::daemon::applyLiveSettings(running, fresh);
+  EXPECT_EQ(restart, "[gpio], [api], session.keep_recording");
+  EXPECT_FALSE(running.daemon.session.keepRecording);
+  EXPECT_DOUBLE_EQ(running.daemon.session.maxDuration_s, 30);
+  EXPECT_DOUBLE_EQ(running.processing.trajectory.ik.maxJointTorque_Nm, 40);
+  EXPECT_EQ(running.processing.markers.tracker.maxFeatures, 12);
+  EXPECT_DOUBLE_EQ(running.daemon.subject.mass_kg, 75);
+  EXPECT_FALSE(running.processing.subject.mass_kg.has_value());  // no longer in the file
+  EXPECT_DOUBLE_EQ(running.daemon.gpio.debounce_s, 0.03);
+}
+
+TEST(Config, GpioWiringKeys) {
+  const DaemonConfig c = parseConfig(
+      "[gpio]\nbutton_active_low = false\nled_active_low = true\ndebounce_s = 0.01\n",
+      "armcapd.toml");
+  EXPECT_FALSE(c.gpio.buttonActiveLow);
+  EXPECT_TRUE(c.gpio.ledActiveLow);
+  EXPECT_DOUBLE_EQ(c.gpio.debounce_s, 0.01);
+  EXPECT_EQ(errorOf("[gpio]\ndebounce_s = 2\n"),
+            "armcapd.toml:2: [gpio] debounce_s: expected a value in [0, 1], got 2");
 }

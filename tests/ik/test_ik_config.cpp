@@ -73,17 +73,17 @@ TEST(IkConfig, EveryKeyIsReadInItsUnits) {
 TEST(IkConfig, BadValuesAreOneLineNamingFileLineAndKey) {
   daemon::ProcessSettings s;
   const std::pair<const char*, const char*> cases[] = {
-      {"[ik]\nmax_velocity_deg_s = 0\n", ":2: [ik] max_velocity_deg_s: must be positive"},
-      {"[ik]\nmax_velocity_deg_s = inf\n", "[ik] max_velocity_deg_s: expected a number"},
-      {"[ik]\nmax_torque_nm = 1e6\n", "[ik] max_torque_nm: must be positive and at most 10000"},
+      {"[ik]\nmax_velocity_deg_s = 0\n", ":2: [ik] max_velocity_deg_s: expected a value in (0, 10000], got 0"},
+      {"[ik]\nmax_velocity_deg_s = inf\n", "[ik] max_velocity_deg_s: expected a value in (0, 10000], got inf"},
+      {"[ik]\nmax_torque_nm = 1e6\n", "[ik] max_torque_nm: expected a value in (0, 10000], got 1e+06"},
       {"[ik]\nrotation_range_deg = [135, -135]\n", "[ik] rotation_range_deg: expected min < max"},
-      {"[ik]\nelbow_range_deg = [0, 400]\n", "within -360 and 360 degrees"},
-      {"[ik]\nelbow_range_deg = 150\n", "[ik] elbow_range_deg: expected [min, max] in degrees"},
+      {"[ik]\nelbow_range_deg = [0, 400]\n", "[ik] elbow_range_deg: expected min < max, both in [-360, 360], got [0, 400]"},
+      {"[ik]\nelbow_range_deg = 150\n", "[ik] elbow_range_deg: expected [min, max] in deg, got 150"},
       {"[ik]\nflexion_range_deg = [0, 1, 2]\n", "expected [min, max]"},
       {"[ik]\nabduction_range_deg = [\"a\", 1]\n", "expected [min, max]"},
       {"[ik]\nraise_velocity_limit = 1\n", "[ik] raise_velocity_limit: expected true or false"},
       {"[ik]\nmax_velocity = 90\n", ":2: [ik] max_velocity: unknown key"},
-      {"ik = 3\n", "[ik] must be a table"},
+      {"ik = 3\n", ":1: ik: expected a table [ik]"},
   };
   for (const auto& [text, expected] : cases) {
     const std::string message = load(text, s);

@@ -44,7 +44,7 @@ TEST(ProcessConfigRegression, InfiniteAndNanNumbersAreRefused) {
   for (const char* value : {"inf", "+inf", "-inf", "nan"}) {
     SCOPED_TRACE(value);
     EXPECT_NE(load(std::string("[pipeline]\nresample_rate_hz = ") + value + "\n")
-                  .find("[pipeline] resample_rate_hz: expected a finite number"),
+                  .find("[pipeline] resample_rate_hz: expected a value in [1, 1000], got "),
               std::string::npos);
     EXPECT_NE(load(std::string("[markers]\nsize_m = ") + value + "\n").find("[markers] size_m"),
               std::string::npos);
@@ -57,18 +57,18 @@ TEST(ProcessConfigRegression, IntegersBeyondIntAreRefusedNotWrapped) {
   ProcessSettings settings;
   const int orderBefore = settings.trajectory.signal.lowPass.order;
   EXPECT_NE(load("[pipeline]\nfilter_order = 4294967298\n", settings)
-                .find("[pipeline] filter_order: out of range"),
+                .find("[pipeline] filter_order: expected a value in [1, 8], got 4294967298"),
             std::string::npos);
   EXPECT_EQ(settings.trajectory.signal.lowPass.order, orderBefore);
   EXPECT_NE(
-      load("[markers]\nshoulder_id = -4294967295\n").find("[markers] shoulder_id: out of range"),
+      load("[markers]\nshoulder_id = -4294967295\n").find("[markers] shoulder_id: expected a value in [0, 9999], got -4294967295"),
       std::string::npos);
 }
 
 // upper_arm_length_m / forearm_length_m took any number: negative and nan lengths reached
 // the IK. 0 still means "estimate from the data".
 TEST(ProcessConfigRegression, SegmentLengthsAreZeroOrPositive) {
-  EXPECT_NE(load("[subject]\nupper_arm_length_m = -0.3\n").find("must be 0 (estimate) or positive"),
+  EXPECT_NE(load("[subject]\nupper_arm_length_m = -0.3\n").find("[subject] upper_arm_length_m: expected a value in [0, 1], got -0.3"),
             std::string::npos);
   EXPECT_NE(load("[subject]\nforearm_length_m = nan\n").find("[subject] forearm_length_m"),
             std::string::npos);
@@ -97,21 +97,21 @@ TEST(ProcessConfigRegression, FloatsForIntegerKeysAreRefusedBeforeConversion) {
 // without naming the file. Each key now names its range.
 TEST(ProcessConfigRegression, ValuesBeyondTheirRangeAreRefusedWithTheRange) {
   EXPECT_NE(load("[tracker]\nroi_upsample = 2000000000\n")
-                .find("[tracker] roi_upsample: must be between 1 and 8"),
+                .find("[tracker] roi_upsample: expected a value in [1, 8], got 2000000000"),
             std::string::npos);
   EXPECT_NE(load("[pipeline]\nfilter_order = 40\n")
-                .find("[pipeline] filter_order: must be between 1 and 12"),
+                .find("[pipeline] filter_order: expected a value in [1, 8], got 40"),
             std::string::npos);
   EXPECT_NE(load("[pipeline]\nresample_rate_hz = 1e9\n")
-                .find("[pipeline] resample_rate_hz: must be at most 1000"),
+                .find("[pipeline] resample_rate_hz: expected a value in [1, 1000], got 1e+09"),
             std::string::npos);
-  EXPECT_NE(load("[subject]\nmass_kg = 5000\n").find("[subject] mass_kg: must be at most 500"),
+  EXPECT_NE(load("[subject]\nmass_kg = 5000\n").find("[subject] mass_kg: expected a value in [10, 300], got 5000"),
             std::string::npos);
   EXPECT_NE(load("[subject]\nupper_arm_length_m = 3\n")
-                .find("[subject] upper_arm_length_m: must be between 0 and 1"),
+                .find("[subject] upper_arm_length_m: expected a value in [0, 1], got 3"),
             std::string::npos);
   // The bounds themselves are accepted.
-  EXPECT_EQ(load("[tracker]\nroi_upsample = 8\n[pipeline]\nfilter_order = 12\n"), "");
+  EXPECT_EQ(load("[tracker]\nroi_upsample = 8\n[pipeline]\nfilter_order = 8\n"), "");
 }
 
 // The limits still admit every value of config/armcapd.toml.
