@@ -94,11 +94,12 @@ TEST(ArmcapdStartup, CheckConfigRefusesWhatStartUpRefusesWithTheSameLine) {
   ASSERT_EQ(check.lines.size(), 1u);
   EXPECT_EQ(check.lines[0], "armcapd: " + expected);
 
-  // The daemon itself on the same file: the same message, at error priority, then exit 1.
+  // The daemon itself on the same file: the same line (the one key table reads every table
+  // before start-up), then exit 1.
   const ProcessRun start = runArmcapd("--config " + config.string());
   EXPECT_EQ(start.exitCode, 1);
   ASSERT_FALSE(start.lines.empty());
-  EXPECT_EQ(start.lines.back(), "<3>" + expected);
+  EXPECT_EQ(start.lines.back(), "armcapd: " + expected);
 }
 
 TEST(ArmcapdStartup, CheckConfigAcceptsTheMarkerPipelinesKeys) {
@@ -118,7 +119,9 @@ TEST(ArmcapdStartup, CheckConfigAcceptsTheMarkerPipelinesKeys) {
   ASSERT_EQ(refused.lines.size(), 1u);
   EXPECT_EQ(
       refused.lines[0].rfind(
-          "armcapd: " + bad.string() + ":10: [depth] sampling: unknown depth sampling 'mean'", 0),
+          "armcapd: " + bad.string() +
+              ":10: [depth] sampling: expected \"plane\" | \"median\" | \"paper\", got \"mean\"",
+          0),
       0u)
       << refused.lines[0];
 }
@@ -137,8 +140,8 @@ TEST(ArmcapdStartup, CheckConfigReadsTheIkTable) {
   ASSERT_EQ(refused.lines.size(), 1u);
   EXPECT_EQ(refused.lines[0],
             "armcapd: " + bad.string() +
-                ":10: [ik] rotation_range_deg: expected min < max, both within -360 and 360 "
-                "degrees");
+                ":10: [ik] rotation_range_deg: expected min < max, both in [-360, 360], got "
+                "[120, -120]");
 }
 
 namespace {
