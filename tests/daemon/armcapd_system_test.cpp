@@ -242,7 +242,7 @@ TEST(ArmcapdSystem, VersionAndCheckConfig) {
   ASSERT_NE(std::fgets(line, sizeof line, pipe), nullptr);
   EXPECT_NE(::pclose(pipe), 0);
   EXPECT_EQ(std::string(line), "armcapd: " + bad.string() +
-                                   ": [jobs] schedule: expected \"HH:MM-HH:MM\" or \"immediate\", "
+                                   ":2: [jobs] schedule: expected \"HH:MM-HH:MM\" or \"immediate\", "
                                    "got \"1am\"\n");
   fs::remove(bad);
 }

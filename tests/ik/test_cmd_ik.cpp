@@ -131,7 +131,7 @@ TEST_F(CmdIk, ConfigIkTableSetsTheLimitsTheFlagsWinAndTheReportSaysWhereEachWasA
                     (dir_ / "bad.toml").string(),
                 dir_);
   EXPECT_EQ(r.exitCode, 1);
-  EXPECT_NE(r.stderrText.find("bad.toml:2: [ik] max_torque_nm: must be positive"),
+  EXPECT_NE(r.stderrText.find("bad.toml:2: [ik] max_torque_nm: expected a value in (0, 10000], got -1"),
             std::string::npos)
       << r.stderrText;
   EXPECT_EQ(std::count(r.stderrText.begin(), r.stderrText.end(), '\n'), 1) << r.stderrText;
