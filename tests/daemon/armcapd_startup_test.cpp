@@ -11,6 +11,7 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <array>
 #include <chrono>
 #include <cstdio>
@@ -223,6 +224,40 @@ TEST(ArmcapdStartup, CameraDeviceReachesTheBackendItNames) {
   EXPECT_EQ(cameraSettingsFrom(first.camera).freenect.deviceIndex, 0);
   const DaemonConfig openni2 = parseConfig("[camera]\ndevice = \"1d27/0601@2/5\"\n", "o.toml");
   EXPECT_EQ(cameraSettingsFrom(openni2.camera).openni2.uri, "1d27/0601@2/5");
+}
+
+// --check-config prints every key of every table; that output, as a file, is valid and
+// prints the same settings again.
+TEST(ArmcapdStartup, CheckConfigOutputIsAConfigurationOfTheSameSettings) {
+  TempDir dir("roundtrip");
+  const fs::path config = writeConfig(
+      dir, "[ik]\nelbow_range_deg = [2.5, 140]\n[tracker]\nmax_features = 44\n"
+           "[pipeline]\nmax_gap_s = 0.3\n[subject]\nside = \"left\"\n");
+  const ProcessRun first = runArmcapd("--check-config " + config.string());
+  ASSERT_EQ(first.exitCode, 0);
+  ASSERT_FALSE(first.lines.empty());
+  const fs::path shown = dir.path() / "shown.toml";
+  {
+    std::ofstream out(shown);
+    for (size_t i = 1; i < first.lines.size(); ++i) out << first.lines[i] << "\n";
+  }
+  const ProcessRun second = runArmcapd("--check-config " + shown.string());
+  ASSERT_EQ(second.exitCode, 0);
+  ASSERT_EQ(second.lines.size(), first.lines.size());
+  for (size_t i = 1; i < first.lines.size(); ++i) EXPECT_EQ(second.lines[i], first.lines[i]);
+  // Every key of the table is printed, the processing tables' too.
+  size_t keyLines = 0;
+  for (size_t i = 1; i < first.lines.size(); ++i)
+    keyLines += first.lines[i].find(" = ") != std::string::npos;
+  EXPECT_EQ(keyLines, armcap::daemon::settingKeys().size());
+  auto has = [&](const std::string& line) {
+    return std::find(first.lines.begin(), first.lines.end(), line) != first.lines.end();
+  };
+  EXPECT_TRUE(has("elbow_range_deg = [2.5, 140.0]"));
+  EXPECT_TRUE(has("max_features = 44"));
+  EXPECT_TRUE(has("max_gap_s = 0.3"));
+  EXPECT_TRUE(has("side = \"left\""));
+  EXPECT_TRUE(has("debounce_s = 0.03"));
 }
 
 // [gpio]'s wiring keys reach hal::GpioConfig, and their defaults are the HAL's.
