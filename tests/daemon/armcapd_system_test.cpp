@@ -553,15 +553,16 @@ TEST(ArmcapdSystem, CameraMovedAfterCalibrationIsShownAndFlagsSessions) {
   EXPECT_EQ(daemon.terminate(), 0);
 }
 
-// A knock that only rolls the camera 3 deg (`move 0 3 0`), the camera tilted 10 deg up so
-// that the floor shows: the idle check (the subject in the chair) reads the roll from the
+// A knock that only rolls the camera 3 deg (`move 0 3 0`), the camera level so that the
+// floor shows (the simulated camera stands where the reach stays in view: tilted up, it is
+// lower and sees only the wall): the idle check (the subject in the chair) reads the roll from the
 // depth (3.0 deg here; at the paper's 20 deg, where the wall alone stays in view and the
 // chair's edges pin the roll, the depth reads about 1.6 deg of it and the depth planes see
 // no roll at all: only an accelerometer catches it, tests/freenect) and the camera is moved.
 // The calibration keeps the depth planes' gravity (tilt and roll, the floor in view).
 TEST(ArmcapdSystem, RollKnockIsACameraMoved) {
   Armcapd daemon("rolled");
-  daemon.extraCamera = "tilt_deg = 10.0\nhide_mounting = true\n";
+  daemon.extraCamera = "tilt_deg = 0.0\nhide_mounting = true\n";
   daemon.extraTables = "[calibration]\ncapture_s = 2.0\ncheck_interval_s = 2.0\n";
   daemon.start();
   ASSERT_NE(daemon.waitNotify("READY=1"), "") << daemon.log();
