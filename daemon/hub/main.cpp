@@ -18,7 +18,6 @@
 #include <algorithm>
 #include <cctype>
 #include <chrono>
-#include <ctime>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
@@ -176,12 +175,7 @@ int exportFhir(const HubConfig& config, const std::string& uid, const std::strin
   if (session->state != "done")
     return fail("--fhir " + uid + ": the session is " + session->state +
                 ", not processed yet: it has no measures to export");
-  char now[32];
-  const std::time_t t = std::time(nullptr);
-  std::tm utc{};
-  gmtime_r(&t, &utc);
-  std::strftime(now, sizeof now, "%Y-%m-%dT%H:%M:%SZ", &utc);
-  const std::string bundle = fhirBundleJson(*session, now);
+  const std::string bundle = fhirBundleJson(*session, isoUtc(nowUnix_s()));
   if (outPath.empty()) {
     std::fputs(bundle.c_str(), stdout);
     return 0;
