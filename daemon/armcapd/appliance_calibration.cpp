@@ -183,13 +183,13 @@ void Appliance::Impl::keepGravity(const GravityMeasurement& measured, double cos
   const std::string status = mountingStatusText(MountingKind::Gravity, e.status);
   if (!first) return;
   if (e.rollMeasured())
-    logInfo("gravity: %s, tilt %.1f +- %.1f deg, roll %.1f +- %.1f deg (%.1f ms on the capture "
-            "thread); sessions use it (%s)",
+    logInfo("gravity: %s, tilt %.1f +- %.1f deg, roll %.1f +- %.1f deg (measured in %.1f ms, "
+            "off the capture thread); sessions use it (%s)",
             measured.source.c_str(), e.tilt_deg, e.tiltUncertainty_deg, e.roll_deg,
             e.rollUncertainty_deg, 1e3 * cost_s, status.c_str());
   else
-    logInfo("gravity: %s, tilt %.1f +- %.1f deg, roll not measured (%.1f ms on the capture "
-            "thread); sessions use it (%s)",
+    logInfo("gravity: %s, tilt %.1f +- %.1f deg, roll not measured (measured in %.1f ms, "
+            "off the capture thread); sessions use it (%s)",
             measured.source.c_str(), e.tilt_deg, e.tiltUncertainty_deg, 1e3 * cost_s,
             status.c_str());
 }

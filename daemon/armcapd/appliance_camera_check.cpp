@@ -124,7 +124,7 @@ void Appliance::Impl::finishCameraCheck(const CameraCheckResult& result) {
   cameraCheckPending = false;
   const double now = monotonicSeconds();
   nextCameraCheck_s = now + config.calibration.checkInterval_s;
-  logDebug("camera check: gravity measured in %.1f ms on the capture thread (%s: %s)",
+  logDebug("camera check: gravity measured in %.1f ms (%s: %s)",
            1e3 * result.gravityCost_s, result.gravity.source.c_str(),
            result.gravity.estimate.reason.c_str());
   if (cameraCheckGravityOnly) {

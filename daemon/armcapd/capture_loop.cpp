@@ -442,6 +442,16 @@ void CaptureLoop::calibrateFrame(const hal::Frame& frame, double now) {
   if (callbacks_.calibrationFinished) callbacks_.calibrationFinished(mounting, reference);
 }
 
+void measureDeferredGravity(CameraCheckResult& result) {
+  if (result.gravityFrames.empty()) return;
+  const double start = monotonicSeconds();
+  result.gravity = measureGravity(result.gravityFrames, result.camera,
+                                  "the check's " + std::to_string(result.gravityFrames.size()) +
+                                      " frames");
+  result.gravityCost_s = monotonicSeconds() - start;
+  result.gravityFrames.clear();
+}
+
 // Capture thread: measureGravity on frames, its time counted in the stats.
 GravityMeasurement CaptureLoop::timedGravity(const std::vector<hal::Frame>& frames,
                                              const std::string& span, double* cost_s) {
@@ -482,16 +492,21 @@ void CaptureLoop::cameraCheckFrame(const hal::Frame& frame) {
       rotation = algo::estimateCameraRotation(reference, algo::medianGrid(c.grids));
     }
   }
-  // The depth planes take about a tenth of a second of this thread: not while a session
-  // records (its frames would wait); an accelerometer's readings cost nothing.
+  // An accelerometer's readings cost nothing; the depth planes take a tenth of a second or
+  // more, so they are measured by the receiver, off this thread, and not for a check made
+  // while a session records.
   const bool accelerometer = std::any_of(c.frameCopies.begin(), c.frameCopies.end(),
                                          [](const hal::Frame& f) { return f.gravity_C.has_value(); });
-  if (accelerometer || activeSession_ == 0)
+  if (accelerometer) {
     result.gravity = timedGravity(c.frameCopies,
                                   "the check's " + std::to_string(c.frameCopies.size()) + " frames",
                                   &result.gravityCost_s);
-  else
+  } else if (activeSession_ == 0) {
+    result.gravityFrames = std::move(c.frameCopies);
+    result.camera = camera_->info();
+  } else {
     result.gravity.estimate.reason = "gravity from the depth planes is not measured while recording";
+  }
   check_.reset();
   if (callbacks_.cameraChecked) callbacks_.cameraChecked(result);
 }

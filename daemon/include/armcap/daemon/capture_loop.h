@@ -56,8 +56,18 @@ struct CameraCheckResult {
   /// Against the reference's depth; measured false (with the reason) without one.
   algo::CameraRotation rotation;
   GravityMeasurement gravity;  ///< of the same frames (measureGravity)
-  double gravityCost_s = 0;    ///< host time measureGravity took on the capture thread
+  double gravityCost_s = 0;    ///< host time measureGravity took
+  /// Depth-plane gravity takes a tenth of a second or more: it is not measured on the
+  /// capture thread (a session starting meanwhile would lose its first frames). These are
+  /// the check's frames and camera for the receiver to measure it (measureDeferredGravity);
+  /// empty when gravity came from an accelerometer.
+  std::vector<hal::Frame> gravityFrames;
+  hal::CameraInfo camera;
 };
+
+/// The receiver's side of CameraCheckResult::gravityFrames: measures gravity on them (timing
+/// it into gravityCost_s) and drops the frames. Nothing to do when there are none.
+void measureDeferredGravity(CameraCheckResult& result);
 
 /// Called on the capture thread; the daemon posts them to its event loop.
 ///
