@@ -181,7 +181,7 @@ TEST(FakenectArmcapd, ButtonSessionIsKeptAndProcessedWhenTheDumpEnds) {
 // deg about the optical axis, which only the accelerometer shows (DUMPS/still: the
 // pictures stay the same; the depth alone reads a roll knock low, algo/calibration.md).
 // The depth finds no rotation, gravity finds the 3 deg of roll: camera moved, within the
-// dump's 10 s.
+// dump's 16 s (two checks in a row after the knock at 4 s, also on a loaded machine).
 TEST(FakenectArmcapd, AccelerometerThatTurnsIsACameraMoved) {
   if (!fs::exists(std::string(ARMCAP_FAKENECT_DIR) + "/libfreenect.so.0.5"))
     GTEST_SKIP() << "fakenect's libfreenect.so.0.5 is not in " ARMCAP_FAKENECT_DIR
