@@ -184,12 +184,12 @@ void Appliance::Impl::keepGravity(const GravityMeasurement& measured, double cos
   if (!first) return;
   if (e.rollMeasured())
     logInfo("gravity: %s, tilt %.1f +- %.1f deg, roll %.1f +- %.1f deg (measured in %.1f ms, "
-            "off the capture thread); sessions use it (%s)",
+            "on the check thread); sessions use it (%s)",
             measured.source.c_str(), e.tilt_deg, e.tiltUncertainty_deg, e.roll_deg,
             e.rollUncertainty_deg, 1e3 * cost_s, status.c_str());
   else
     logInfo("gravity: %s, tilt %.1f +- %.1f deg, roll not measured (measured in %.1f ms, "
-            "off the capture thread); sessions use it (%s)",
+            "on the check thread); sessions use it (%s)",
             measured.source.c_str(), e.tilt_deg, e.tiltUncertainty_deg, 1e3 * cost_s,
             status.c_str());
 }

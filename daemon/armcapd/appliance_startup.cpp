@@ -213,10 +213,7 @@ bool Appliance::Impl::startCapture() {
     loop.post([this, m, reference] { finishCalibration(m, reference); });
   };
   callbacks.cameraChecked = [this](const CameraCheckResult& result) {
-    loop.post([this, checked = result]() mutable {
-      measureDeferredGravity(checked);  // depth planes: on this thread, not the capture's
-      finishCameraCheck(checked);
-    });
+    loop.post([this, result] { finishCameraCheck(result); });
   };
   callbacks.recordingFailed = [](int64_t id, const std::string& error) {
     logError("session %lld: images not kept: %s", static_cast<long long>(id), error.c_str());

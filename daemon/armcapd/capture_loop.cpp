@@ -3,6 +3,7 @@
 
 #include <armcap/daemon/event_loop.h>
 #include <armcap/daemon/marker_pipeline.h>
+#include <armcap/daemon/thread_priority.h>
 #include <armcap/hal/recording.h>
 
 #include <time.h>
@@ -39,12 +40,15 @@ struct CaptureLoop::Calibration {
   int frames = 0;
 };
 
-// A camera check: grids of consecutive frames, then the rotation against the reference.
+// A camera check: grids of consecutive frames (capture thread), then the rotation against
+// the reference and their gravity (check thread).
 struct CaptureLoop::CameraCheckCapture {
   std::shared_ptr<const SceneReference> reference;  // null: gravity only
   int frames = 0;
   std::vector<algo::DepthGrid> grids;
   std::vector<hal::Frame> frameCopies;  // for measureGravity
+  hal::CameraInfo camera;               // of the frames
+  bool duringSession = false;           // a session recorded while they were taken
 };
 
 namespace {
@@ -66,6 +70,11 @@ void CaptureLoop::start() {
   if (thread_.joinable()) return;
   stopping_ = false;
   heartbeat_s_ = monotonicSeconds();
+  {
+    std::lock_guard<std::mutex> lock(checkMutex_);
+    checkStopping_ = false;
+  }
+  checkThread_ = std::thread([this] { runChecks(); });
   thread_ = std::thread([this] { run(); });
 }
 
@@ -74,10 +83,20 @@ void CaptureLoop::stop() {
   stopping_ = true;
   acknowledged_.notify_all();
   thread_.join();
+  {
+    std::lock_guard<std::mutex> lock(checkMutex_);
+    checkStopping_ = true;
+    checkToEvaluate_.reset();
+  }
+  checkWake_.notify_all();
+  checkThread_.join();
 }
 
 void CaptureLoop::beginSession(int64_t sessionId, const std::string& recordingDir) {
   std::lock_guard<std::mutex> lock(mutex_);
+  // The previous session's count was returned by its endSession(); a session ended before
+  // the capture thread took it had no frame.
+  lastSessionFrames_ = 0;
   requestedSession_ = sessionId;
   requestedRecordingDir_ = recordingDir;
   ++requestGeneration_;
@@ -431,7 +450,8 @@ void CaptureLoop::calibrateFrame(const hal::Frame& frame, double now) {
       reference.depth = algo::medianGrid(c.grids, c.calibrator->sheetOutlines());
       reference.frames = static_cast<int>(c.grids.size());
     }
-    GravityMeasurement gravity = timedGravity(c.gravityFrames, "the calibration capture");
+    GravityMeasurement gravity =
+        timedGravity(c.gravityFrames, camera_->info(), "the calibration capture");
     if (gravity.estimate.found()) reference.gravity = std::move(gravity);
   }
   {
@@ -442,21 +462,12 @@ void CaptureLoop::calibrateFrame(const hal::Frame& frame, double now) {
   if (callbacks_.calibrationFinished) callbacks_.calibrationFinished(mounting, reference);
 }
 
-void measureDeferredGravity(CameraCheckResult& result) {
-  if (result.gravityFrames.empty()) return;
-  const double start = monotonicSeconds();
-  result.gravity = measureGravity(result.gravityFrames, result.camera,
-                                  "the check's " + std::to_string(result.gravityFrames.size()) +
-                                      " frames");
-  result.gravityCost_s = monotonicSeconds() - start;
-  result.gravityFrames.clear();
-}
-
-// Capture thread: measureGravity on frames, its time counted in the stats.
+// measureGravity on frames, its time counted in the stats (capture or check thread).
 GravityMeasurement CaptureLoop::timedGravity(const std::vector<hal::Frame>& frames,
+                                             const hal::CameraInfo& camera,
                                              const std::string& span, double* cost_s) {
   const double start = monotonicSeconds();
-  GravityMeasurement gravity = measureGravity(frames, camera_->info(), span);
+  GravityMeasurement gravity = measureGravity(frames, camera, span);
   const double elapsed = monotonicSeconds() - start;
   if (cost_s) *cost_s = elapsed;
   std::lock_guard<std::mutex> lock(mutex_);
@@ -467,20 +478,46 @@ GravityMeasurement CaptureLoop::timedGravity(const std::vector<hal::Frame>& fram
 }
 
 // Capture thread: a frame of a camera check (against a depth reference, frames without
-// depth do not count).
+// depth do not count). The check's frames complete go to the check thread.
 void CaptureLoop::cameraCheckFrame(const hal::Frame& frame) {
   CameraCheckCapture& c = *check_;
-  const bool compareDepth = c.reference && c.reference->frames > 0;
-  if (compareDepth) {
+  if (c.reference && c.reference->frames > 0) {
     algo::DepthGrid grid = frameDepthGrid(frame, camera_->info());
     if (grid.empty()) return;
     c.grids.push_back(std::move(grid));
   }
   c.frameCopies.push_back(frame);
+  if (activeSession_ != 0) c.duringSession = true;
   if (static_cast<int>(c.frameCopies.size()) < c.frames) return;
+  c.camera = camera_->info();
+  {
+    std::lock_guard<std::mutex> lock(checkMutex_);
+    checkToEvaluate_ = std::move(check_);
+  }
+  checkWake_.notify_one();
+}
+
+// Check thread: evaluates each check the capture thread hands over, then cameraChecked.
+void CaptureLoop::runChecks() {
+  lowerThisThreadsPriority(ThreadPriority::Low);
+  std::unique_lock<std::mutex> lock(checkMutex_);
+  for (;;) {
+    checkWake_.wait(lock, [&] { return checkStopping_ || checkToEvaluate_ != nullptr; });
+    if (checkStopping_) return;
+    std::unique_ptr<CameraCheckCapture> check = std::move(checkToEvaluate_);
+    lock.unlock();
+    const CameraCheckResult result = evaluateCheck(*check);
+    lock.lock();
+    if (checkStopping_) return;
+    if (callbacks_.cameraChecked) callbacks_.cameraChecked(result);
+  }
+}
+
+// Check thread: the depth's rotation against the reference and the frames' gravity.
+CameraCheckResult CaptureLoop::evaluateCheck(CameraCheckCapture& c) {
   CameraCheckResult result;
   algo::CameraRotation& rotation = result.rotation;
-  if (!compareDepth) {
+  if (c.grids.empty()) {
     rotation.reason = c.reference ? "no depth in the reference" : "no reference";
   } else {
     const algo::DepthGrid& reference = c.reference->depth;
@@ -492,23 +529,18 @@ void CaptureLoop::cameraCheckFrame(const hal::Frame& frame) {
       rotation = algo::estimateCameraRotation(reference, algo::medianGrid(c.grids));
     }
   }
-  // An accelerometer's readings cost nothing; the depth planes take a tenth of a second or
-  // more, so they are measured by the receiver, off this thread, and not for a check made
-  // while a session records.
+  // An accelerometer's readings cost nothing. The depth planes cost a core for a tenth of a
+  // second or more, which a recording session needs for its frames: not measured then.
   const bool accelerometer = std::any_of(c.frameCopies.begin(), c.frameCopies.end(),
                                          [](const hal::Frame& f) { return f.gravity_C.has_value(); });
-  if (accelerometer) {
-    result.gravity = timedGravity(c.frameCopies,
+  if (accelerometer || !c.duringSession) {
+    result.gravity = timedGravity(c.frameCopies, c.camera,
                                   "the check's " + std::to_string(c.frameCopies.size()) + " frames",
                                   &result.gravityCost_s);
-  } else if (activeSession_ == 0) {
-    result.gravityFrames = std::move(c.frameCopies);
-    result.camera = camera_->info();
   } else {
     result.gravity.estimate.reason = "gravity from the depth planes is not measured while recording";
   }
-  check_.reset();
-  if (callbacks_.cameraChecked) callbacks_.cameraChecked(result);
+  return result;
 }
 
 }  // namespace armcap::daemon

@@ -83,9 +83,13 @@ class FakeCamera final : public hal::Camera {
   uint64_t number_ = 0;
 };
 
+// The thread that samples session frames: the capture thread.
+std::atomic<std::thread::id> samplingThread;
+
 class CountingSampler final : public FrameSampler {
  public:
   SampleRow sample(const hal::Frame& frame, const hal::Camera&) override {
+    samplingThread = std::this_thread::get_id();
     SampleRow row;
     row.frameNumber = static_cast<int64_t>(frame.number);
     row.deviceTime_s = frame.deviceTime_s;
@@ -113,6 +117,11 @@ class CaptureLoopTest : public ::testing::Test {
       std::lock_guard<std::mutex> lock(mutex_);
       downs_.push_back(reason);
     };
+    callbacks.cameraChecked = [this](const CameraCheckResult& result) {
+      std::lock_guard<std::mutex> lock(mutex_);
+      checks_.push_back(result);
+      checkThreads_.push_back(std::this_thread::get_id());
+    };
     capture_ = std::make_unique<CaptureLoop>(
         [this]() -> hal::Result<std::unique_ptr<hal::Camera>> {
           return std::unique_ptr<hal::Camera>(std::make_unique<FakeCamera>(script_));
@@ -136,6 +145,10 @@ class CaptureLoopTest : public ::testing::Test {
     std::lock_guard<std::mutex> lock(mutex_);
     return downs_;
   }
+  std::vector<CameraCheckResult> checks() {
+    std::lock_guard<std::mutex> lock(mutex_);
+    return checks_;
+  }
 
   fs::path dir_;
   Script script_;
@@ -145,6 +158,8 @@ class CaptureLoopTest : public ::testing::Test {
   std::atomic<int> ups_{0};
   std::mutex mutex_;
   std::vector<std::string> downs_;
+  std::vector<CameraCheckResult> checks_;
+  std::vector<std::thread::id> checkThreads_;
 };
 
 }  // namespace
@@ -164,6 +179,46 @@ TEST_F(CaptureLoopTest, NoSampleAfterEndSessionAndEveryFrameStored) {
   writer_->flush();
   EXPECT_EQ(storage_->sampleCount(session), stored);
   EXPECT_TRUE(capture_->healthy(monotonicSeconds()));
+}
+
+// A camera check's frames are taken by the capture thread and evaluated on the check thread
+// (gravity from the depth planes takes seconds under a sanitizer): one answer per check,
+// never from the thread that samples the session's frames. Recording, the depth planes are
+// not measured; idle, they are.
+TEST_F(CaptureLoopTest, CameraChecksAreEvaluatedOffTheCaptureThread) {
+  capture_->start();
+  ASSERT_TRUE(eventually([&] { return capture_->cameraStreaming(); }));
+  const int64_t session = storage_->createSession(0, "fake", 0);
+  capture_->beginSession(session);
+  capture_->beginCameraCheck(nullptr, 3);
+  ASSERT_TRUE(eventually([&] { return checks().size() == 1; }));
+  const uint64_t frames = capture_->endSession();
+  EXPECT_GT(frames, 0u);
+  capture_->beginCameraCheck(nullptr, 3);
+  ASSERT_TRUE(eventually([&] { return checks().size() == 2; }, 10));
+  ::usleep(100000);
+  ASSERT_EQ(checks().size(), 2u);  // one answer per request
+  EXPECT_EQ(checks()[0].rotation.reason, "no reference");
+  EXPECT_EQ(checks()[0].gravity.estimate.reason,
+            "gravity from the depth planes is not measured while recording");
+  EXPECT_NE(checks()[1].gravity.estimate.reason, checks()[0].gravity.estimate.reason);
+  std::lock_guard<std::mutex> lock(mutex_);
+  EXPECT_NE(checkThreads_[0], samplingThread.load());
+  EXPECT_EQ(checkThreads_[1], checkThreads_[0]);
+}
+
+// A session begun and ended before the capture thread took it had no frame (not the count
+// of the session before).
+TEST_F(CaptureLoopTest, ASessionEndedBeforeItsFirstFrameCountsNone) {
+  capture_->start();
+  ASSERT_TRUE(eventually([&] { return capture_->cameraStreaming(); }));
+  capture_->beginSession(storage_->createSession(0, "fake", 0));
+  ::usleep(100000);
+  ASSERT_GT(capture_->endSession(), 0u);
+  script_.streaming = false;  // read() now waits its timeout: the begin below is seen late
+  ::usleep(150000);
+  capture_->beginSession(storage_->createSession(0, "fake", 0));
+  EXPECT_EQ(capture_->endSession(), 0u);
 }
 
 TEST_F(CaptureLoopTest, MissingAtStartThenPluggedIn) {
@@ -237,10 +292,12 @@ TEST_F(CaptureLoopTest, WrongSizeFramesAreDroppedAndCounted) {
   ASSERT_TRUE(eventually([&] { return ups_.load() == 1; }));
   const int64_t session = storage_->createSession(0, "fake", 0);
   capture_->beginSession(session);
-  ::usleep(50000);
+  // Sampled frames before and after the wrong ones (counted, not timed: a loaded machine).
+  ASSERT_TRUE(eventually([&] { return capture_->stats().sessionFrames >= 6; }));
   script_.wrongSize = 7;
   ASSERT_TRUE(eventually([&] { return script_.wrongSize.load() == 0; }));
-  ::usleep(50000);
+  const uint64_t before = capture_->stats().sessionFrames;
+  ASSERT_TRUE(eventually([&] { return capture_->stats().sessionFrames >= before + 6; }));
   const uint64_t frames = capture_->endSession();
   writer_->flush();
   EXPECT_EQ(capture_->stats().framesWrongSize, 7u);

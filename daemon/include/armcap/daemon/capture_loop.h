@@ -57,19 +57,10 @@ struct CameraCheckResult {
   algo::CameraRotation rotation;
   GravityMeasurement gravity;  ///< of the same frames (measureGravity)
   double gravityCost_s = 0;    ///< host time measureGravity took
-  /// Depth-plane gravity takes a tenth of a second or more: it is not measured on the
-  /// capture thread (a session starting meanwhile would lose its first frames). These are
-  /// the check's frames and camera for the receiver to measure it (measureDeferredGravity);
-  /// empty when gravity came from an accelerometer.
-  std::vector<hal::Frame> gravityFrames;
-  hal::CameraInfo camera;
 };
 
-/// The receiver's side of CameraCheckResult::gravityFrames: measures gravity on them (timing
-/// it into gravityCost_s) and drops the frames. Nothing to do when there are none.
-void measureDeferredGravity(CameraCheckResult& result);
-
-/// Called on the capture thread; the daemon posts them to its event loop.
+/// Called on the capture thread (cameraChecked on the check thread); the daemon posts them
+/// to its event loop.
 ///
 /// The camera's states as the callbacks tell them:
 ///
@@ -117,12 +108,15 @@ struct CaptureStats {
   double cpuTotal_s = 0;  ///< capture thread CPU time while sampling
   uint64_t reconnects = 0;
   uint64_t gravityMeasurements = 0;  ///< measureGravity runs (camera checks, calibrations)
-  double gravityTotal_s = 0;         ///< host time in them, on the capture thread
+  double gravityTotal_s = 0;         ///< host time in them (capture and check threads)
   double gravityMax_s = 0;
 };
 
 /// Threads: start/stop/beginSession/endSession/stats/healthy from the event loop; the rest
-/// runs on the capture thread it owns.
+/// runs on the two threads it owns. The capture thread reads the camera and samples every
+/// frame; the check thread does what a camera check's frames cost (the depth's rotation
+/// against the reference, gravity from the depth planes: a tenth of a second to seconds),
+/// so that neither a session's frames nor the event loop wait for it.
 class CaptureLoop {
  public:
   CaptureLoop(CameraMaker makeCamera, SamplerMaker makeSampler, SampleWriter& writer,
@@ -132,7 +126,8 @@ class CaptureLoop {
   CaptureLoop& operator=(const CaptureLoop&) = delete;
 
   void start();
-  /// Ends any session, closes the camera and joins the thread.
+  /// Ends any session, closes the camera and joins both threads (a check still being
+  /// evaluated is dropped: no cameraChecked after stop() returns).
   void stop();
 
   /// From the next frame on, samples go to sessionId. recordingDir non-empty also writes
@@ -163,6 +158,7 @@ class CaptureLoop {
 
  private:
   struct Stream;  // the capture thread's view of the camera between passes (capture_loop.cpp)
+  struct CameraCheckCapture;  // a camera check's frames (capture_loop.cpp)
   void run();
   void tryOpen(Stream& stream);
   void readFrame(Stream& stream, hal::Frame& frame, const std::string& recordingDir);
@@ -174,7 +170,10 @@ class CaptureLoop {
                    double now);
   void calibrateFrame(const hal::Frame& frame, double now);
   void cameraCheckFrame(const hal::Frame& frame);
-  GravityMeasurement timedGravity(const std::vector<hal::Frame>& frames, const std::string& span,
+  void runChecks();
+  CameraCheckResult evaluateCheck(CameraCheckCapture& check);
+  GravityMeasurement timedGravity(const std::vector<hal::Frame>& frames,
+                                  const hal::CameraInfo& camera, const std::string& span,
                                   double* cost_s = nullptr);
 
   CameraMaker makeCamera_;
@@ -189,7 +188,6 @@ class CaptureLoop {
   std::unique_ptr<Recording> recording_;
   struct Calibration;
   std::unique_ptr<Calibration> calibration_;  // capture thread: the calibration under way
-  struct CameraCheckCapture;
   std::unique_ptr<CameraCheckCapture> check_;  // capture thread: the camera check under way
 
   mutable std::mutex mutex_;
@@ -220,6 +218,14 @@ class CaptureLoop {
   std::atomic<bool> streaming_{false};
   std::atomic<double> heartbeat_s_{0};
   std::thread thread_;
+
+  // The check thread: at most one captured check waits (the loop asks for the next one
+  // only after the answer), under checkMutex_.
+  std::mutex checkMutex_;
+  std::condition_variable checkWake_;
+  std::unique_ptr<CameraCheckCapture> checkToEvaluate_;
+  bool checkStopping_ = false;
+  std::thread checkThread_;
 };
 
 }  // namespace armcap::daemon
