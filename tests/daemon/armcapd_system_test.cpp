@@ -216,6 +216,26 @@ bool waitFor(const std::string& database, double timeout_s, Pred pred) {
   return false;
 }
 
+// Polls the API's status until its state is `state` or timeout_s passed.
+bool waitForState(httplib::Client& api, const std::string& state, double timeout_s) {
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::duration<double>(timeout_s);
+  while (std::chrono::steady_clock::now() < deadline) {
+    const auto res = api.Get("/api/v1/status");
+    if (res && res->status == 200 && nlohmann::json::parse(res->body)["state"] == state)
+      return true;
+    sleepFor(0.1);
+  }
+  return false;
+}
+
+// Calibrates by a long press of the sim button: waits for the calibration to start (the
+// press is read by the event loop, which a loaded machine may make late) and to end.
+void calibrateByLongPress(Armcapd& daemon, httplib::Client& api) {
+  daemon.writeFifo("button.fifo", "hold 3.5");
+  ASSERT_TRUE(waitForState(api, "calibrating", 30)) << daemon.log();
+  ASSERT_TRUE(waitForState(api, "idle", 30)) << daemon.log();
+}
+
 // Truth (one row per captured frame) interpolated at time t; NaN outside.
 double truthAt(const std::vector<AngleRow>& truth, double t, int joint) {
   if (truth.empty() || t < truth.front().time_s || t > truth.back().time_s) return kMissing;
@@ -367,12 +387,7 @@ TEST(ArmcapdSystem, LongPressCalibratesAndTheNextSessionUsesIt) {
   sleepFor(0.3);
   daemon.writeFifo("button.fifo", "hold 3.5");
   // Calibrating while still held: ready and recording alternate.
-  bool calibratingSeen = false;
-  for (int i = 0; i < 40 && !calibratingSeen; ++i) {
-    calibratingSeen = status()["state"] == "calibrating";
-    if (!calibratingSeen) sleepFor(0.1);
-  }
-  ASSERT_TRUE(calibratingSeen) << daemon.log();
+  ASSERT_TRUE(waitForState(api, "calibrating", 30)) << daemon.log();
   EXPECT_TRUE(daemon.ledSeen("ready"));
   EXPECT_TRUE(daemon.ledSeen("recording"));
   EXPECT_EQ(api.Post("/api/v1/calibration", "", "application/json")->status, 409);
@@ -485,18 +500,14 @@ TEST(ArmcapdSystem, CameraMovedAfterCalibrationIsShownAndFlagsSessions) {
   auto calibrate = [&] {
     daemon.camera("scene calibration");
     sleepFor(0.3);
-    daemon.writeFifo("button.fifo", "hold 3.5");
-    sleepFor(4.5);
-    EXPECT_TRUE(waitFor(daemon.database(), 20, [&](Storage&) {
-      return nlohmann::json::parse(api.Get("/api/v1/status")->body)["state"] == "idle";
-    })) << daemon.log();
+    calibrateByLongPress(daemon, api);
     daemon.camera("scene session");
   };
 
   EXPECT_EQ(check()["status"], "no reference (not calibrated)");
   EXPECT_EQ(watchChecks(2.5, 1).size(), 0u) << "no reference, no check";
 
-  calibrate();
+  ASSERT_NO_FATAL_FAILURE(calibrate());
   ASSERT_TRUE(fs::exists(state / "mounting.json")) << daemon.log();
   ASSERT_TRUE(fs::exists(state / "scene-reference.json")) << daemon.log();
   // The subject doing the protocol in the chair (the reference has the empty chair).
@@ -544,7 +555,7 @@ TEST(ArmcapdSystem, CameraMovedAfterCalibrationIsShownAndFlagsSessions) {
   EXPECT_TRUE(nlohmann::json::parse(*report)["session_mounting"]["camera_moved"].get<bool>());
 
   // Calibrated again where it now stands: cleared, and the checks agree with the new reference.
-  calibrate();
+  ASSERT_NO_FATAL_FAILURE(calibrate());
   EXPECT_FALSE(check()["moved"].get<bool>()) << daemon.log();
   EXPECT_FALSE(fs::exists(state / "camera-moved.json"));
   const std::vector<double> again = watchChecks(30, 1);
@@ -572,11 +583,7 @@ TEST(ArmcapdSystem, RollKnockIsACameraMoved) {
   };
   daemon.camera("scene calibration");
   sleepFor(0.3);
-  daemon.writeFifo("button.fifo", "hold 3.5");
-  sleepFor(4.5);
-  ASSERT_TRUE(waitFor(daemon.database(), 20, [&](Storage&) {
-    return nlohmann::json::parse(client->Get("/api/v1/status")->body)["state"] == "idle";
-  })) << daemon.log();
+  ASSERT_NO_FATAL_FAILURE(calibrateByLongPress(daemon, *client));
   daemon.camera("scene session");
   const nlohmann::json reference =
       nlohmann::json::parse(readText(daemon.dir() / "state" / "scene-reference.json"))["gravity"];

@@ -66,6 +66,28 @@ class Kiosk {
     const auto res = daemon_->client()->Post("/api/v1/sessions/stop", "", "application/json");
     return res && res->status == 200;
   }
+  /// Waits until `samples` samples of the session are committed; false after timeout_s. A
+  /// loaded machine (the sanitizers on 2 cores) may take seconds for a session's first frames.
+  bool waitForSamples(int64_t sessionId, int64_t samples, double timeout_s = 30) {
+    const auto cli = daemon_->client();
+    const auto deadline = std::chrono::steady_clock::now() + std::chrono::duration<double>(timeout_s);
+    while (std::chrono::steady_clock::now() < deadline) {
+      const auto res = cli->Get("/api/v1/sessions/" + std::to_string(sessionId));
+      if (res && res->status == 200 &&
+          nlohmann::json::parse(res->body)["session"]["samples"].get<int64_t>() >= samples)
+        return true;
+      sleepFor(0.1);
+    }
+    return false;
+  }
+  /// A session of at least `seconds` and `samples` committed samples: its id (0 on failure).
+  int64_t recordSession(double seconds, int64_t samples = 10) {
+    const int64_t id = startSession();
+    if (id == 0) return 0;
+    sleepFor(seconds);
+    const bool enough = waitForSamples(id, samples);
+    return stopSession() && enough ? id : 0;
+  }
   /// Waits until every session of this kiosk is done (processed); false after timeout_s.
   bool waitAllDone(double timeout_s = 120) {
     const auto cli = daemon_->client();

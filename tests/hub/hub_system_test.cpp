@@ -125,20 +125,25 @@ size_t expectHubHoldsKiosk(const std::string& db, Kiosk& kiosk) {
 
 // Records one short session on each kiosk at once and waits until all are processed.
 void recordOnEach(const std::vector<Kiosk*>& kiosks, double seconds) {
-  for (Kiosk* k : kiosks) ASSERT_GT(k->startSession(), 0) << k->daemon().log();
+  std::vector<int64_t> ids;
+  for (Kiosk* k : kiosks) {
+    ids.push_back(k->startSession());
+    ASSERT_GT(ids.back(), 0) << k->daemon().log();
+  }
   sleepFor(seconds);
-  for (Kiosk* k : kiosks) ASSERT_TRUE(k->stopSession()) << k->daemon().log();
+  for (size_t i = 0; i < kiosks.size(); ++i) {
+    EXPECT_TRUE(kiosks[i]->waitForSamples(ids[i], 10)) << kiosks[i]->daemon().log();
+    ASSERT_TRUE(kiosks[i]->stopSession()) << kiosks[i]->daemon().log();
+  }
   for (Kiosk* k : kiosks) ASSERT_TRUE(k->waitAllDone()) << k->daemon().log();
 }
 
-// Records `count` sessions of 1.5 s on the kiosk one after the other and waits until all
-// are processed.
+// Records `count` sessions of 1.5 s (and 10 samples at least) on the kiosk one after the
+// other and waits until all are processed.
 void recordOneAfterAnother(Kiosk& k, int count) {
   for (int i = 0; i < count; ++i) {
     if (i > 0) sleepFor(1.2);  // the simulated subject back at rest
-    ASSERT_GT(k.startSession(), 0) << k.daemon().log();
-    sleepFor(1.5);
-    ASSERT_TRUE(k.stopSession());
+    ASSERT_GT(k.recordSession(1.5), 0) << k.daemon().log();
   }
   ASSERT_TRUE(k.waitAllDone()) << k.daemon().log();
 }
@@ -378,7 +383,7 @@ TEST(HubSystem, OfflineKioskBacksOffExponentiallyThenCatchesUp) {
 
   HubProcess hub(db);
   hub.hubSettings =
-      "pull_interval_s = 0.1\nbackoff_initial_s = 0.2\nbackoff_max_s = 0.8\nrequest_timeout_s = 5\n";
+      "pull_interval_s = 0.1\nbackoff_initial_s = 0.2\nbackoff_max_s = 0.8\nrequest_timeout_s = 30\n";
   hub.writeConfig({&up, &away});
   ASSERT_TRUE(hub.start());
   for (int i = 0; i < 5; ++i) ASSERT_TRUE(hub.waitForLog("hub: away: pull failed", 20)) << hub.log();
@@ -394,7 +399,8 @@ TEST(HubSystem, OfflineKioskBacksOffExponentiallyThenCatchesUp) {
   EXPECT_NE(failed[0][1]->find("GET /api/v1/sessions?changed_after=0"), std::string::npos) << *failed[0][1];
   EXPECT_GE(std::stoi(queryValue(db, "SELECT failures FROM kiosks WHERE name = 'away'")), 5);
   EXPECT_EQ(queryValue(db, "SELECT count(*) FROM sessions WHERE kiosk = 'up'"), "1");
-  EXPECT_EQ(queryValue(db, "SELECT count(*) FROM pulls WHERE kiosk = 'up' AND outcome <> 'ok'"), "0");
+  EXPECT_EQ(queryValue(db, "SELECT count(*) FROM pulls WHERE kiosk = 'up' AND outcome <> 'ok'"), "0")
+      << queryValue(db, "SELECT string_agg(error, '; ') FROM pulls WHERE kiosk = 'up'");
   // Prometheus sees it: the kiosk down, its errors counted, the other one up.
   std::string metrics = hub.metrics();
   EXPECT_NE(metrics.find("armcap_hub_database_up 1\n"), std::string::npos) << metrics;
