@@ -79,6 +79,7 @@ void Appliance::Impl::startSession(SessionEvent cause, SessionReply& answer) {
     capture->beginSession(sessionId, recordingDir);
     sessionStarted_s = monotonicSeconds();
     sessionMounting.reset();
+    sessionGravityChecked = false;
     nextCameraCheck_s = 0;  // a check on the session's first frames
     logInfo("session %lld started (%s)", static_cast<long long>(sessionId),
             sessionEventName(cause));

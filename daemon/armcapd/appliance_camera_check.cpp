@@ -102,7 +102,8 @@ void Appliance::Impl::keepSceneReference(const SceneReference& reference) {
 
 // tick(): a check is due while idle or recording (a calibration's frames are its own).
 // Without a calibration the same checks, while idle, measure only gravity: the mounting of
-// the next sessions.
+// the next sessions. A session that started before any gravity was measured (within
+// seconds of start-up) has it measured once on its own frames.
 void Appliance::Impl::scheduleCameraCheck(double now_s) {
   if (!capture || cameraCheckPending || now_s < nextCameraCheck_s) return;
   const BoxState s = machine.state();
@@ -113,10 +114,36 @@ void Appliance::Impl::scheduleCameraCheck(double now_s) {
   } else if (!mounting && s == BoxState::Idle) {
     capture->beginCameraCheck(nullptr, config.calibration.checkFrames);
     cameraCheckGravityOnly = true;
+  } else if (sessionOnDefaultMounting() && !sessionGravityChecked) {
+    capture->beginCameraCheck(nullptr, config.calibration.checkFrames, true);
+    cameraCheckGravityOnly = true;
+    sessionGravityChecked = true;
   } else {
     return;
   }
   cameraCheckPending = true;
+}
+
+bool Appliance::Impl::sessionOnDefaultMounting() const {
+  return sessionId != 0 && !mounting && sessionMounting &&
+         sessionMounting->kind == MountingKind::Default;
+}
+
+// Gravity measured while a session on the default mounting records: the session is
+// processed on it (its samples are kept in camera coordinates, the rotation applied then).
+void Appliance::Impl::giveGravityToSession() {
+  if (!sessionOnDefaultMounting() || !gravity) return;
+  const MountingChoice choice = currentMounting();
+  if (choice.kind != MountingKind::Gravity) return;
+  try {
+    storage->setBodyFromCamera(sessionId, choice.bodyFromCamera);
+    storage->setSessionMounting(sessionId, sessionMountingJson(choice));
+    sessionMounting = choice;
+    logInfo("session %lld: %s, measured on its first frames", static_cast<long long>(sessionId),
+            choice.status().c_str());
+  } catch (const StorageError& e) {
+    logError("session %lld: %s", static_cast<long long>(sessionId), e.what());
+  }
 }
 
 void Appliance::Impl::finishCameraCheck(const CameraCheckResult& result) {
@@ -129,6 +156,9 @@ void Appliance::Impl::finishCameraCheck(const CameraCheckResult& result) {
            result.gravity.estimate.reason.c_str());
   if (cameraCheckGravityOnly) {
     keepGravity(result.gravity, result.gravityCost_s);
+    giveGravityToSession();
+    // A session that started while an idle check took its frames: measured on its own now.
+    if (sessionOnDefaultMounting() && !sessionGravityChecked) nextCameraCheck_s = now;
     refreshStatus();
     return;
   }

@@ -122,6 +122,9 @@ struct Appliance::Impl {
   bool cameraCheckGravityOnly = false;  // ... and it only measures gravity (no reference)
   int cameraChecksOverThreshold = 0;  // consecutive checks above the threshold
   std::optional<MountingChoice> sessionMounting;  // the recording session's, once it started
+  // The session started on the default mounting, before any gravity was measured: a check
+  // measured gravity on its own frames (once per session).
+  bool sessionGravityChecked = false;
 
   // appliance.cpp: events through the state machine, sessions, periodic work, signals.
   void handle(SessionEvent event, const std::string& detail = "",
@@ -162,6 +165,8 @@ struct Appliance::Impl {
   void keepSceneReference(const SceneReference& reference);
   void scheduleCameraCheck(double now_s);
   void finishCameraCheck(const CameraCheckResult& result);
+  bool sessionOnDefaultMounting() const;
+  void giveGravityToSession();
 
   // appliance_status.cpp
   void renderLeds();          // button presses, then drawLeds() (the LED timer, the GPIO fd)

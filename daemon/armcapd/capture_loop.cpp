@@ -49,6 +49,7 @@ struct CaptureLoop::CameraCheckCapture {
   std::vector<hal::Frame> frameCopies;  // for measureGravity
   hal::CameraInfo camera;               // of the frames
   bool duringSession = false;           // a session recorded while they were taken
+  bool gravityWhileRecording = false;   // ... and the depth planes are measured anyway
 };
 
 namespace {
@@ -137,11 +138,13 @@ void CaptureLoop::cancelCalibration() {
                          [&] { return appliedGeneration_ >= generation || stopping_.load(); });
 }
 
-void CaptureLoop::beginCameraCheck(std::shared_ptr<const SceneReference> reference, int frames) {
+void CaptureLoop::beginCameraCheck(std::shared_ptr<const SceneReference> reference, int frames,
+                                   bool gravityWhileRecording) {
   std::lock_guard<std::mutex> lock(mutex_);
   checkRequested_ = true;
   checkReference_ = std::move(reference);
   checkFrames_ = frames;
+  checkGravityWhileRecording_ = gravityWhileRecording;
   ++requestGeneration_;
 }
 
@@ -180,6 +183,7 @@ void CaptureLoop::applyRequests() {
     check_ = std::make_unique<CameraCheckCapture>();
     check_->reference = std::move(checkReference_);
     check_->frames = std::max(1, checkFrames_);
+    check_->gravityWhileRecording = checkGravityWhileRecording_;
     checkReference_.reset();
     checkRequested_ = false;
   }
@@ -530,10 +534,11 @@ CameraCheckResult CaptureLoop::evaluateCheck(CameraCheckCapture& c) {
     }
   }
   // An accelerometer's readings cost nothing. The depth planes cost a core for a tenth of a
-  // second or more, which a recording session needs for its frames: not measured then.
+  // second or more, which a recording session needs for its frames: not measured then,
+  // unless asked.
   const bool accelerometer = std::any_of(c.frameCopies.begin(), c.frameCopies.end(),
                                          [](const hal::Frame& f) { return f.gravity_C.has_value(); });
-  if (accelerometer || !c.duringSession) {
+  if (accelerometer || !c.duringSession || c.gravityWhileRecording) {
     result.gravity = timedGravity(c.frameCopies, c.camera,
                                   "the check's " + std::to_string(c.frameCopies.size()) + " frames",
                                   &result.gravityCost_s);

@@ -622,6 +622,51 @@ TEST(ArmcapdSystem, RollKnockIsACameraMoved) {
 // camera has no accelerometer), and sessions use it: the camera tilted up 20 deg, the
 // session's stored body_from_camera is within 1.5 deg of it in tilt and roll (the yaw stays
 // the default's), and status, the session's metadata and report.json say "gravity only".
+// A session started at once after start-up, before the first idle check measured gravity,
+// starts on the default mounting; a check on its own frames measures gravity and the
+// session is stored and processed on it.
+TEST(ArmcapdSystem, SessionStartedBeforeAnyGravityGetsItFromItsOwnFrames) {
+  Armcapd daemon("early");
+  daemon.extraCamera = "tilt_deg = 20.0\nhide_mounting = true\n";
+  daemon.start();
+  ASSERT_NE(daemon.waitNotify("READY=1"), "") << daemon.log();
+  daemon.press();
+  ASSERT_TRUE(waitFor(daemon.database(), 10, [](Storage& s) { return s.session(1).has_value(); }))
+      << daemon.log();
+  Storage storage(daemon.database());
+  ASSERT_TRUE(waitFor(daemon.database(), 60, [](Storage& s) {
+    const nlohmann::json m = nlohmann::json::parse(s.session(1)->mounting, nullptr, false);
+    return m.is_object() && m["kind"] == "gravity";
+  })) << daemon.log();
+  daemon.press();
+  ASSERT_TRUE(waitFor(daemon.database(), 60, [](Storage& s) {
+    const auto info = s.session(1);
+    return info && (info->state == SessionState::Done || info->state == SessionState::Failed);
+  })) << daemon.log();
+  const std::string log = daemon.log();
+  // Unless the idle check 2 s after start-up won the race (a very slow start):
+  if (log.find("session 1 started") < log.find("gravity: gravity (depth planes)"))
+    EXPECT_NE(log.find("session 1: gravity only: tilt measured, roll and yaw assumed (not "
+                       "calibrated), measured on its first frames"),
+              std::string::npos)
+        << log;
+  const SessionInfo info = *storage.session(1);
+  ASSERT_EQ(info.state, SessionState::Done) << info.error;
+  ASSERT_TRUE(info.bodyFromCamera.has_value());
+  armcap::algo::Mat3 rotation;
+  std::copy(info.bodyFromCamera->begin(), info.bodyFromCamera->end(), rotation.begin());
+  const armcap::algo::MountingAngles angles =
+      armcap::algo::mountingAngles(rotation, armcap::algo::Side::Right);
+  std::printf("early session's mounting: tilt %.2f roll %.2f yaw %.2f deg (truth 20, 0, 0)\n",
+              angles.tilt_deg, angles.roll_deg, angles.yaw_deg);
+  EXPECT_NEAR(angles.tilt_deg, 20.0, 1.5);
+  EXPECT_NEAR(angles.roll_deg, 0.0, 1.5);
+  const auto report = storage.resultFile(1, "report.json");
+  ASSERT_TRUE(report.has_value());
+  EXPECT_EQ(nlohmann::json::parse(*report)["session_mounting"]["kind"], "gravity");
+  EXPECT_EQ(daemon.terminate(), 0);
+}
+
 TEST(ArmcapdSystem, SessionWithoutCalibrationUsesMeasuredGravity) {
   Armcapd daemon("gravity");
   daemon.extraCamera = "tilt_deg = 20.0\nhide_mounting = true\n";
@@ -634,7 +679,7 @@ TEST(ArmcapdSystem, SessionWithoutCalibrationUsesMeasuredGravity) {
     return nlohmann::json::parse(api.Get("/api/v1/status")->body)["mounting"];
   };
   nlohmann::json m = mounting();
-  for (int i = 0; i < 100 && m["kind"] != "gravity"; ++i) {
+  for (int i = 0; i < 600 && m["kind"] != "gravity"; ++i) {  // seconds under ASan
     sleepFor(0.1);
     m = mounting();
   }

@@ -147,8 +147,10 @@ class CaptureLoop {
   /// is sampled): frames consecutive frames (with depth, when the reference has depth) are
   /// compared with reference's depth, and their gravity measured (measureGravity), then
   /// cameraChecked. A null reference measures gravity only. A new request replaces one
-  /// under way.
-  void beginCameraCheck(std::shared_ptr<const SceneReference> reference, int frames);
+  /// under way. Gravity from the depth planes costs the CPU a recording needs: frames taken
+  /// while a session records do not measure it, unless gravityWhileRecording.
+  void beginCameraCheck(std::shared_ptr<const SceneReference> reference, int frames,
+                        bool gravityWhileRecording = false);
 
   /// The camera is open and started (frames may not be arriving yet: see CaptureCallbacks).
   bool cameraStreaming() const { return streaming_.load(); }
@@ -208,6 +210,7 @@ class CaptureLoop {
   bool checkRequested_ = false;
   std::shared_ptr<const SceneReference> checkReference_;
   int checkFrames_ = 0;
+  bool checkGravityWhileRecording_ = false;
 
   // Capture thread only.
   bool justLost_ = false;       // the reopen that fails right after a loss is not news
