@@ -216,6 +216,17 @@ bool waitFor(const std::string& database, double timeout_s, Pred pred) {
   return false;
 }
 
+// The tilt, roll and yaw of a session's stored body_from_camera (right arm), printed.
+armcap::algo::MountingAngles sessionMountingAngles(const SessionInfo& info, const char* what) {
+  armcap::algo::Mat3 rotation;
+  std::copy(info.bodyFromCamera->begin(), info.bodyFromCamera->end(), rotation.begin());
+  const armcap::algo::MountingAngles angles =
+      armcap::algo::mountingAngles(rotation, armcap::algo::Side::Right);
+  std::printf("%s: mounting tilt %.2f roll %.2f yaw %.2f deg (truth 20, 0, 0)\n", what,
+              angles.tilt_deg, angles.roll_deg, angles.yaw_deg);
+  return angles;
+}
+
 // Polls the API's status until its state is `state` or timeout_s passed.
 bool waitForState(httplib::Client& api, const std::string& state, double timeout_s) {
   const auto deadline = std::chrono::steady_clock::now() + std::chrono::duration<double>(timeout_s);
@@ -653,12 +664,7 @@ TEST(ArmcapdSystem, SessionStartedBeforeAnyGravityGetsItFromItsOwnFrames) {
   const SessionInfo info = *storage.session(1);
   ASSERT_EQ(info.state, SessionState::Done) << info.error;
   ASSERT_TRUE(info.bodyFromCamera.has_value());
-  armcap::algo::Mat3 rotation;
-  std::copy(info.bodyFromCamera->begin(), info.bodyFromCamera->end(), rotation.begin());
-  const armcap::algo::MountingAngles angles =
-      armcap::algo::mountingAngles(rotation, armcap::algo::Side::Right);
-  std::printf("early session's mounting: tilt %.2f roll %.2f yaw %.2f deg (truth 20, 0, 0)\n",
-              angles.tilt_deg, angles.roll_deg, angles.yaw_deg);
+  const armcap::algo::MountingAngles angles = sessionMountingAngles(info, "early session");
   EXPECT_NEAR(angles.tilt_deg, 20.0, 1.5);
   EXPECT_NEAR(angles.roll_deg, 0.0, 1.5);
   const auto report = storage.resultFile(1, "report.json");
@@ -713,12 +719,7 @@ TEST(ArmcapdSystem, SessionWithoutCalibrationUsesMeasuredGravity) {
   EXPECT_EQ(used["status"], "gravity only: tilt measured, roll and yaw assumed (not calibrated)");
   EXPECT_EQ(used["source"], "gravity (depth planes)");
   ASSERT_TRUE(info.bodyFromCamera.has_value());
-  armcap::algo::Mat3 rotation;
-  std::copy(info.bodyFromCamera->begin(), info.bodyFromCamera->end(), rotation.begin());
-  const armcap::algo::MountingAngles angles =
-      armcap::algo::mountingAngles(rotation, armcap::algo::Side::Right);
-  std::printf("session mounting from gravity: tilt %.2f roll %.2f yaw %.2f deg (truth 20, 0, 0)\n",
-              angles.tilt_deg, angles.roll_deg, angles.yaw_deg);
+  const armcap::algo::MountingAngles angles = sessionMountingAngles(info, "session from gravity");
   EXPECT_NEAR(angles.tilt_deg, 20.0, 1.5);
   EXPECT_NEAR(angles.roll_deg, 0.0, 1.5);
   EXPECT_NEAR(angles.yaw_deg, 0.0, 1e-6);
