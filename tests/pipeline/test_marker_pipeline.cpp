@@ -165,6 +165,76 @@ TEST(MarkerPipelineSim, HandLeavingTheViewIsCountedOutOfView) {
   EXPECT_LT(placed.hand.lost, std::size_t(placed.frames / 4));
 }
 
+// The hand through the blob search (TrackerParams::blobSearch) on the protocol performed at
+// 400 deg/s with a 25 ms exposure, the first 2 s (two fast reaches), and in the span of the
+// second reach's smeared frames, with the hand in view or covered by the sleeve there.
+struct BlobRun {
+  int spanFrames = 0, spanLocated = 0, spanByBlob = 0;  // in the span
+  int blobFrames = 0, blobTracked = 0, blobWith3d = 0;  // the whole clip
+};
+
+constexpr double kSmearedSpanStart_s = 1.645, kSmearedSpanEnd_s = 1.85;
+
+BlobRun handThroughBlobSearch(bool covered) {
+  daemon::SimCameraSettings sim;
+  sim.subject = 1;
+  sim.trial = 1;
+  sim.seed = 101;
+  sim.peakVelocity_degps = 400;
+  sim.effects.exposure_s = 0.025;
+  if (covered) sim.occlusions.push_back({algo::kHand, kSmearedSpanStart_s, kSmearedSpanEnd_s});
+  const std::shared_ptr<daemon::ProtocolScene> scene = daemon::makeProtocolScene(sim);
+  hal::CameraSimSettings cameraSettings;
+  cameraSettings.scene = scene;
+  cameraSettings.effects = sim.effects;
+  cameraSettings.seed = sim.seed;
+  cameraSettings.duration_s = 2.0;
+  hal::CameraSim camera(cameraSettings);
+  BlobRun run;
+  if (!camera.open().isOk() || !camera.start().isOk()) return run;
+  daemon::MarkerPipelineSettings settings;
+  settings.tracker.blobSearch = true;
+  daemon::MarkerPipeline pipeline(camera.info(), settings);
+  const int i = algo::kHand;
+  hal::Frame frame;
+  while (camera.read(frame, 1000) == hal::ReadStatus::Frame) {
+    const daemon::MarkerSample s = pipeline.process(frame);
+    const double t = camera.lastSceneTime_s();
+    if (t >= kSmearedSpanStart_s && t <= kSmearedSpanEnd_s) {
+      ++run.spanFrames;
+      run.spanLocated += s.state[i] != algo::MarkerState::Lost;
+      run.spanByBlob += s.byBlob[i];
+    }
+    if (!s.byBlob[i]) continue;
+    ++run.blobFrames;
+    run.blobTracked += s.state[i] == algo::MarkerState::Tracked;
+    run.blobWith3d += !algo::isMissing(s.camera_m[i]);
+  }
+  return run;
+}
+
+TEST(MarkerPipelineSim, BlobSearchFollowsASmearedHandAndACoveredOneAlike) {
+  const BlobRun seen = handThroughBlobSearch(false);
+  const BlobRun hidden = handThroughBlobSearch(true);
+  std::printf("smeared span: %d frames; seen: located %d, by blob %d (blob frames %d, with 3D "
+              "%d); covered: located %d, by blob %d\n",
+              seen.spanFrames, seen.spanLocated, seen.spanByBlob, seen.blobFrames,
+              seen.blobWith3d, hidden.spanLocated, hidden.spanByBlob);
+  ASSERT_GE(seen.spanFrames, 5);
+  // Seen, the smeared hand is followed by its blob there (measured: 5 of 6 frames)...
+  EXPECT_GE(seen.spanByBlob, 3);
+  // ...as Tracked, flagged, and without a 3D position (too coarse for the IK).
+  EXPECT_EQ(seen.blobTracked, seen.blobFrames);
+  EXPECT_EQ(seen.blobWith3d, 0);
+  // Covered by the sleeve, the hand is "found" as well (measured: 5 of 6 frames, the same
+  // positions): the limb's depth is unchanged, and a marker-sized patch of another colour
+  // smeared over more than a marker side is what a smeared marker looks like. This is why
+  // TrackerParams::blobSearch is off by default; a blob search that tells them apart makes
+  // this expectation fail, and the default can then be reconsidered.
+  EXPECT_EQ(hidden.spanFrames, seen.spanFrames);
+  EXPECT_GE(hidden.spanByBlob, 3);
+}
+
 TEST(MarkerPipelineSim, WrongFrameSizeIsRejected) {
   hal::CameraInfo info;
   daemon::MarkerPipeline pipeline(info, daemon::MarkerPipelineSettings{});

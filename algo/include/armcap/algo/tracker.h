@@ -61,7 +61,11 @@ struct TrackerParams {
   // (bench_fast_tracking) it locates more frames, but at 400 deg/s most of the extra
   // positions are more than half a marker side off (the marker turns and grows between
   // the last sharp frame and the smeared ones, and the hand passes in front of the thigh
-  // at nearly its depth), and the angles got worse.
+  // at nearly its depth), and the angles got worse. Nor does it tell a covered marker from a
+  // smeared one: the hand under the sleeve in a fast reach is "found" in the same frames at
+  // the same places (test_marker_pipeline's BlobSearchFollowsASmearedHandAndACoveredOneAlike),
+  // since the limb's depth stays and a marker-sized patch smeared over more than a marker
+  // side looks like the smeared marker.
   bool blobSearch = false;
   /// Only markers moving at least this many marker sides a frame: a slow marker that is not
   /// found is hidden or turned away, not smeared, and its blob is not it.
