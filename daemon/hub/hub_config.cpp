@@ -55,12 +55,6 @@ double backoffDelay_s(const HubConfig& config, int failures) {
 
 namespace {
 
-bool isKioskName(const std::string& name) {
-  if (name.empty() || name.size() > 64) return false;
-  return std::all_of(name.begin(), name.end(), [](unsigned char c) {
-    return std::isalnum(c) || c == '-' || c == '_';
-  });
-}
 
 // "http://HOST:PORT" or "https://HOST:PORT" (an optional trailing "/"); no path: the API
 // lives at the root.
@@ -98,7 +92,20 @@ void readHubConfig(const toml::table& root, const std::string& file, HubConfig& 
   hub.integer("samples_page_size", c.samplesPageSize, 1, 50000);
   hub.string("log_level", c.logLevel, {"error", "warning", "info", "debug"});
   hub.string("metrics_listen", c.metricsListen);
+  hub.string("dashboard_listen", c.dashboardListen);
+  hub.string("dashboard_certificate", c.dashboardCertificate);
+  hub.string("dashboard_key", c.dashboardKey);
+  hub.number("login_lifetime_h", c.loginLifetime_h, 0.1, 24 * 31);
+  hub.number("silent_after_h", c.silentAfter_h, 0.1, 24 * 365);
   hub.rejectUnknown();
+  if (c.dashboardCertificate.empty() != c.dashboardKey.empty())
+    hub.fail(c.dashboardKey.empty() ? "dashboard_key" : "dashboard_certificate",
+             "HTTPS needs both dashboard_certificate and dashboard_key");
+  if (!c.dashboardListen.empty() && c.dashboardCertificate.empty() &&
+      c.dashboardListen.rfind("127.0.0.1:", 0) != 0)
+    hub.fail("dashboard_listen", "without dashboard_certificate and dashboard_key the dashboard "
+                                 "speaks plain HTTP: listen on 127.0.0.1 only (behind a reverse "
+                                 "proxy on this host), got " + quoted(c.dashboardListen));
   if (c.database.empty())
     hub.fail("database", "the PostgreSQL connection string is required (\"host=/run/postgresql "
                          "dbname=armcap_hub\")");
@@ -141,6 +148,13 @@ void readHubConfig(const toml::table& root, const std::string& file, HubConfig& 
 }
 
 }  // namespace
+
+bool isKioskName(const std::string& name) {
+  if (name.empty() || name.size() > 64) return false;
+  return std::all_of(name.begin(), name.end(), [](unsigned char c) {
+    return std::isalnum(c) || c == '-' || c == '_';
+  });
+}
 
 HubConfig parseHubConfig(const std::string& text, const std::string& fileName) {
   HubConfig config;

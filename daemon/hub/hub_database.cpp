@@ -411,6 +411,177 @@ std::optional<HubSessionExport> HubDatabase::sessionExport(const std::string& ui
   return out;
 }
 
+void HubDatabase::setKioskStatus(const std::string& name, const std::string& statusJson) {
+  impl_->exec("record the status of kiosk " + name,
+              "UPDATE kiosks SET status = $2::jsonb, status_at = now() WHERE name = $1",
+              Params().text(name).text(statusJson));
+}
+
+bool HubDatabase::setClinicUser(const std::string& name, const std::string& passwordHash) {
+  const Result r = impl_->exec(
+      "store clinic user " + name,
+      "INSERT INTO clinic_users(name, password_hash) VALUES($1, $2) ON CONFLICT(name)"
+      " DO UPDATE SET password_hash = EXCLUDED.password_hash RETURNING xmax = 0",
+      Params().text(name).text(passwordHash));
+  return r.text(0, 0) == "t";
+}
+
+bool HubDatabase::removeClinicUser(const std::string& name) {
+  return impl_->exec("remove clinic user " + name, "DELETE FROM clinic_users WHERE name = $1 RETURNING name",
+                     Params().text(name))
+             .rows() == 1;
+}
+
+std::optional<std::string> HubDatabase::clinicUserHash(const std::string& name) {
+  const Result r = impl_->exec("read clinic user " + name,
+                               "SELECT password_hash FROM clinic_users WHERE name = $1",
+                               Params().text(name));
+  if (r.rows() == 0) return std::nullopt;
+  return r.text(0, 0);
+}
+
+// The stored form of a login token: its SHA-256 in hex (a stolen table opens no session).
+constexpr const char* kTokenSha256 = "encode(sha256(convert_to($1, 'UTF8')), 'hex')";
+
+void HubDatabase::storeLogin(const std::string& token, const std::string& user, double lifetime_s) {
+  impl_->transaction("store a login of " + user, [&] {
+    impl_->exec("delete expired logins", "DELETE FROM clinic_logins WHERE expires_at < now()");
+    impl_->exec("store a login of " + user,
+                (std::string("INSERT INTO clinic_logins(token_sha256, user_name, expires_at)"
+                             " VALUES(") + kTokenSha256 + ", $2, now() + $3 * interval '1 second')")
+                    .c_str(),
+                Params().text(token).text(user).real(lifetime_s));
+  });
+}
+
+std::optional<std::string> HubDatabase::loginUser(const std::string& token) {
+  const Result r = impl_->exec(
+      "read a login",
+      (std::string("SELECT user_name FROM clinic_logins WHERE token_sha256 = ") + kTokenSha256 +
+       " AND expires_at > now()")
+          .c_str(),
+      Params().text(token));
+  if (r.rows() == 0) return std::nullopt;
+  return r.text(0, 0);
+}
+
+void HubDatabase::endLogin(const std::string& token) {
+  impl_->exec("end a login",
+              (std::string("DELETE FROM clinic_logins WHERE token_sha256 = ") + kTokenSha256).c_str(),
+              Params().text(token));
+}
+
+// The dashboard's JSON is built by PostgreSQL (json_build_object, json_agg): doubles leave
+// as the shortest text that reads back to the same double, NULL as null.
+std::string HubDatabase::patientsJson(double silentAfter_s) {
+  const Result r = impl_->exec("read the patients", R"sql(
+WITH last AS (
+  SELECT DISTINCT ON (kiosk) kiosk, uid, started_at, state, duration_s, mounting
+  FROM sessions ORDER BY kiosk, started_at DESC, uid),
+measured AS (
+  SELECT kiosk, uid, row_number() OVER (PARTITION BY kiosk ORDER BY started_at DESC, uid) AS n
+  FROM sessions s WHERE EXISTS (SELECT 1 FROM session_measures m WHERE m.session_uid = s.uid)),
+trends AS (
+  SELECT latest.kiosk, json_object_agg(m.measure, json_build_object(
+      'latest', m.median, 'previous', p.median,
+      'smallest_real_difference', m.smallest_real_difference,
+      'trend', CASE WHEN m.median IS NULL OR p.median IS NULL THEN NULL
+                    WHEN abs(m.median - p.median) <= coalesce(m.smallest_real_difference, 0)
+                      THEN 'steady'
+                    WHEN m.median > p.median THEN 'up' ELSE 'down' END) ORDER BY m.measure) AS measures
+  FROM measured latest JOIN session_measures m ON m.session_uid = latest.uid
+  LEFT JOIN measured before ON before.kiosk = latest.kiosk AND before.n = 2
+  LEFT JOIN session_measures p ON p.session_uid = before.uid AND p.measure = m.measure
+  WHERE latest.n = 1 GROUP BY latest.kiosk)
+SELECT json_build_object('now', iso_utc(now()), 'patients', coalesce(json_agg(json_build_object(
+  'kiosk', k.name, 'patient', k.patient,
+  'sessions', (SELECT count(*) FROM sessions s WHERE s.kiosk = k.name),
+  'last_session', CASE WHEN l.uid IS NULL THEN NULL ELSE json_build_object(
+      'uid', l.uid, 'started_at', iso_utc(l.started_at), 'state', l.state,
+      'duration_s', l.duration_s) END,
+  'days_with_session_last_7', (SELECT count(DISTINCT (s.started_at AT TIME ZONE 'UTC')::date)
+      FROM sessions s WHERE s.kiosk = k.name AND s.started_at > now() - interval '7 days'),
+  'days_with_session_last_30', (SELECT count(DISTINCT (s.started_at AT TIME ZONE 'UTC')::date)
+      FROM sessions s WHERE s.kiosk = k.name AND s.started_at > now() - interval '30 days'),
+  'last_pull_at', iso_utc(k.last_success_at),
+  'silent', k.last_success_at IS NULL OR k.last_success_at < now() - $1 * interval '1 second',
+  'pull_error', k.last_error,
+  'status_at', iso_utc(k.status_at),
+  'kiosk_state', k.status->>'state',
+  'fault', CASE WHEN k.status->>'state' = 'fault' THEN coalesce(nullif(k.status->>'fault', ''), 'fault') END,
+  'camera_moved', coalesce((k.status #>> '{mounting,camera_check,moved}')::boolean, false)
+      OR coalesce((l.mounting->>'camera_moved')::boolean, false),
+  'trends', coalesce(t.measures, '{}'::json)) ORDER BY k.name), '[]'::json))
+FROM kiosks k LEFT JOIN last l ON l.kiosk = k.name LEFT JOIN trends t ON t.kiosk = k.name
+)sql",
+                               Params().real(silentAfter_s));
+  return r.text(0, 0);
+}
+
+std::optional<std::string> HubDatabase::patientJson(const std::string& kiosk) {
+  const Result r = impl_->exec("read patient " + kiosk, R"sql(
+WITH days AS (
+  SELECT DISTINCT (started_at AT TIME ZONE 'UTC')::date AS day FROM sessions WHERE kiosk = $1)
+SELECT json_build_object('kiosk', k.name, 'patient', k.patient, 'until', iso_utc(now()),
+  'adherence', json_build_object(
+    'session_days', coalesce((SELECT json_agg(to_char(day, 'YYYY-MM-DD') ORDER BY day) FROM days), '[]'::json),
+    'days_with_session_last_30', (SELECT count(*) FROM days
+        WHERE day > ((now() AT TIME ZONE 'UTC') - interval '30 days')::date),
+    'days_with_session_last_90', (SELECT count(*) FROM days
+        WHERE day > ((now() AT TIME ZONE 'UTC') - interval '90 days')::date)),
+  'sessions', coalesce((SELECT json_agg(json_build_object(
+    'uid', s.uid, 'kiosk_session_id', s.kiosk_session_id, 'started_at', iso_utc(s.started_at),
+    'state', s.state, 'duration_s', s.duration_s,
+    'camera_moved', coalesce((s.mounting->>'camera_moved')::boolean, false),
+    'metrics', (SELECT json_build_object(
+        'median', json_object_agg(m.measure, m.median ORDER BY m.measure),
+        'smallest_real_difference', json_object_agg(m.measure, m.smallest_real_difference ORDER BY m.measure))
+      FROM session_measures m WHERE m.session_uid = s.uid HAVING count(*) > 0),
+    'range_deg', (SELECT json_object_agg(j.joint, j.range_deg ORDER BY j.joint)
+                FROM joint_summary j WHERE j.session_uid = s.uid))
+    ORDER BY s.started_at, s.uid)
+  FROM sessions s WHERE s.kiosk = k.name), '[]'::json))
+FROM kiosks k WHERE k.name = $1
+)sql",
+                               Params().text(kiosk));
+  if (r.rows() == 0) return std::nullopt;
+  return r.text(0, 0);
+}
+
+std::optional<std::string> HubDatabase::sessionJson(const std::string& uid) {
+  const Result r = impl_->exec("read session " + uid, R"sql(
+SELECT json_build_object(
+  'uid', s.uid, 'kiosk', s.kiosk, 'patient', k.patient, 'kiosk_session_id', s.kiosk_session_id,
+  'state', s.state, 'started_at', iso_utc(s.started_at), 'duration_s', s.duration_s,
+  'samples', s.sample_count, 'end_reason', s.end_reason, 'cut_short', s.cut_short,
+  'camera', s.camera, 'error', s.error, 'mounting', s.mounting, 'subject', s.subject,
+  'joints', (SELECT json_agg(json_build_object('joint', j.joint, 'min_deg', j.min_deg,
+      'max_deg', j.max_deg, 'range_deg', j.range_deg, 'peak_velocity_deg_s', j.peak_velocity_deg_s)
+      ORDER BY j.joint) FROM joint_summary j WHERE j.session_uid = s.uid),
+  'metrics', (SELECT json_build_object('status', m.status, 'reliable_fraction', m.reliable_fraction,
+      'movements', m.movements, 'measured_movements', m.measured_movements)
+      FROM session_metrics m WHERE m.session_uid = s.uid),
+  'measures', (SELECT json_agg(json_build_object('measure', v.measure, 'median', v.median,
+      'smallest_real_difference', v.smallest_real_difference, 'movements', v.movements)
+      ORDER BY v.measure) FROM session_measures v WHERE v.session_uid = s.uid),
+  'movements', (SELECT json_agg(json_build_object('movement', mv.movement, 'start_s', mv.start_s,
+      'end_s', mv.end_s, 'status', mv.status) ORDER BY mv.movement)
+      FROM movements mv WHERE mv.session_uid = s.uid),
+  'series', (SELECT CASE WHEN count(*) = 0 THEN NULL ELSE json_build_object(
+      'time_s', json_agg(a.time_s ORDER BY a.sample),
+      'angles_deg', json_build_object(
+        'shoulder_flexion', json_agg(a.shoulder_flexion_deg ORDER BY a.sample),
+        'shoulder_abduction', json_agg(a.shoulder_abduction_deg ORDER BY a.sample),
+        'shoulder_rotation', json_agg(a.shoulder_rotation_deg ORDER BY a.sample),
+        'elbow_flexion', json_agg(a.elbow_flexion_deg ORDER BY a.sample))) END
+      FROM angles a WHERE a.session_uid = s.uid))
+FROM sessions s JOIN kiosks k ON k.name = s.kiosk WHERE s.uid = $1::uuid
+)sql",
+                               Params().text(uid));
+  if (r.rows() == 0) return std::nullopt;
+  return r.text(0, 0);
+}
+
 void HubDatabase::storeSession(const std::string& kiosk, int64_t pullId,
                                const PulledSession& s) {
   const SessionInfo& info = s.info;

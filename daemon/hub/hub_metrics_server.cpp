@@ -3,13 +3,12 @@
 // a fixed memory pool per connection, few connections, an idle timeout.
 #include "hub_metrics_server.h"
 
+#include "hub_http.h"
+
 #include <armcap/daemon/hub/hub_database.h>
 #include <armcap/daemon/log.h>
 
 #include <microhttpd.h>
-
-#include <arpa/inet.h>
-#include <netinet/in.h>
 
 #include <cmath>
 #include <cstdio>
@@ -119,16 +118,7 @@ struct HubMetricsServer::Impl {
 HubMetricsServer::HubMetricsServer(const std::string& listen, const std::string& database)
     : impl_(std::make_unique<Impl>()) {
   impl_->database = database;
-  const size_t colon = listen.rfind(':');
-  sockaddr_in address{};
-  address.sin_family = AF_INET;
-  const std::string host = colon == std::string::npos ? "" : listen.substr(0, colon);
-  const std::string portText = colon == std::string::npos ? "" : listen.substr(colon + 1);
-  if (inet_pton(AF_INET, host.c_str(), &address.sin_addr) != 1 || portText.empty() ||
-      portText.size() > 5 || portText.find_first_not_of("0123456789") != std::string::npos ||
-      std::stoi(portText) > 65535)
-    throw std::runtime_error("[hub] metrics_listen: expected \"IPV4:PORT\", got \"" + listen + "\"");
-  address.sin_port = htons(static_cast<uint16_t>(std::stoi(portText)));
+  sockaddr_in address = parseListenAddress(listen, "metrics_listen");
   impl_->mhd = MHD_start_daemon(
       MHD_USE_INTERNAL_POLLING_THREAD | MHD_USE_EPOLL, 0, nullptr, nullptr, &Impl::answer,
       impl_.get(), MHD_OPTION_SOCK_ADDR, reinterpret_cast<sockaddr*>(&address),

@@ -257,6 +257,8 @@ PullOutcome pullKiosk(HubDatabase& database, const HubConfig& config, const HubK
       }
       if (sessions.empty()) more = false;
     }
+    // The kiosk's state as the pull ends (fault, camera check), for the clinic dashboard.
+    if (!outcome.stopped) database.setKioskStatus(kiosk.name, getJson(client, "/api/v1/status").dump());
     outcome.ok = !outcome.stopped;
   } catch (const HubDatabaseError& e) {
     if (e.connectionLost()) throw;

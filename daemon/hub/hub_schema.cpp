@@ -108,6 +108,23 @@ CREATE INDEX pulls_by_kiosk ON pulls(kiosk, id);
     R"sql(
 ALTER TABLE kiosks ADD COLUMN database_id text NOT NULL DEFAULT '';
 )sql",
+    // 2 -> 3: the clinic dashboard's users (crypt(3) yescrypt hashes) and their logins (the
+    // SHA-256 of each login cookie's token, never the token); each kiosk's last status
+    // answer (its state, fault and camera check) as of the pull that read it.
+    R"sql(
+CREATE TABLE clinic_users(
+  name text PRIMARY KEY,
+  password_hash text NOT NULL,
+  created_at timestamptz NOT NULL DEFAULT now());
+CREATE TABLE clinic_logins(
+  token_sha256 text PRIMARY KEY,
+  user_name text NOT NULL REFERENCES clinic_users(name) ON DELETE CASCADE,
+  created_at timestamptz NOT NULL DEFAULT now(),
+  expires_at timestamptz NOT NULL);
+ALTER TABLE kiosks ADD COLUMN status jsonb, ADD COLUMN status_at timestamptz;
+CREATE FUNCTION iso_utc(t timestamptz) RETURNS text LANGUAGE sql IMMUTABLE
+  RETURN to_char(t AT TIME ZONE 'UTC', 'YYYY-MM-DD"T"HH24:MI:SS.MS"Z"');
+)sql",
 };
 const int kHubSchemaVersion = sizeof kHubMigrations / sizeof kHubMigrations[0];
 

@@ -8,7 +8,10 @@
 #include <armcap/daemon/notify.h>
 #include <armcap/daemon/version.h>
 
+#include "hub_dashboard_server.h"
+#include "hub_http.h"
 #include "hub_metrics_server.h"
+#include "hub_passwords.h"
 
 #include <CLI/CLI.hpp>
 
@@ -21,6 +24,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <iostream>
 #include <map>
 #include <memory>
 #include <string>
@@ -102,6 +106,13 @@ int run(const HubConfig& config) {
     metrics = std::make_unique<HubMetricsServer>(config.metricsListen, config.database);
     const std::string host = config.metricsListen.substr(0, config.metricsListen.rfind(':'));
     logInfo("hub: metrics on http://%s:%d/metrics", host.c_str(), metrics->port());
+  }
+  std::unique_ptr<HubDashboardServer> dashboard;
+  if (!config.dashboardListen.empty()) {
+    dashboard = std::make_unique<HubDashboardServer>(config);
+    const std::string host = config.dashboardListen.substr(0, config.dashboardListen.rfind(':'));
+    logInfo("hub: dashboard on %s://%s:%d/", dashboard->https() ? "https" : "http", host.c_str(),
+            dashboard->port());
   }
   std::unique_ptr<HubDatabase> database;
   std::map<std::string, Clock::time_point> nextDue;  // by the schedule, not the backoff
@@ -193,15 +204,28 @@ int exportFhir(const HubConfig& config, const std::string& uid, const std::strin
   return 0;
 }
 
-// A session uid as the kiosks give it: 8-4-4-4-12 hexadecimal digits.
-bool isUuid(const std::string& text) {
-  if (text.size() != 36) return false;
-  for (std::size_t i = 0; i < text.size(); ++i) {
-    const bool dash = i == 8 || i == 13 || i == 18 || i == 23;
-    if (dash != (text[i] == '-')) return false;
-    if (!dash && !std::isxdigit(static_cast<unsigned char>(text[i]))) return false;
-  }
-  return true;
+// --add-user: the clinic user NAME with the password read from stdin (its first line), added
+// or given the new password.
+int addUser(const HubConfig& config, const std::string& name) {
+  if (!isClinicUserName(name))
+    return usageError("--add-user " + name + ": expected 1-64 letters, digits, '.', '-', '_' or '@'");
+  std::string password;
+  if (!std::getline(std::cin, password) && password.empty())
+    return fail("--add-user " + name + ": no password on stdin (one line)");
+  if (!password.empty() && password.back() == '\r') password.pop_back();
+  if (password.size() < 10)
+    return fail("--add-user " + name + ": the password is shorter than 10 characters");
+  HubDatabase database(config.database);
+  const bool added = database.setClinicUser(name, hashPassword(password));
+  std::printf("clinic user %s: %s\n", name.c_str(), added ? "added" : "password changed");
+  return 0;
+}
+
+int removeUser(const HubConfig& config, const std::string& name) {
+  HubDatabase database(config.database);
+  if (!database.removeClinicUser(name)) return fail("--remove-user " + name + ": no such clinic user");
+  std::printf("clinic user %s: removed, with its logins\n", name.c_str());
+  return 0;
 }
 
 }  // namespace
@@ -220,6 +244,11 @@ int main(int argc, char** argv) {
   std::string outPath;
   app.add_option("--fhir", fhirUid, "print session UID's measures as a FHIR R4 Bundle (JSON), exit");
   app.add_option("--out", outPath, "with --fhir: write the Bundle to this file instead");
+  std::string addUserName;
+  std::string removeUserName;
+  app.add_option("--add-user", addUserName,
+                 "add clinic user NAME (or set its password), the password read from stdin, exit");
+  app.add_option("--remove-user", removeUserName, "remove clinic user NAME and its logins, exit");
   app.add_flag("--check-config", check, "validate the configuration and exit");
   app.add_flag("--version", version, "print the version, exit");
   try {
@@ -239,8 +268,11 @@ int main(int argc, char** argv) {
   if (!outPath.empty() && fhirUid.empty()) return usageError("--out needs --fhir");
   if (!fhirUid.empty() && (once || check))
     return usageError("--fhir goes alone, without --once or --check-config");
-  if (!fhirUid.empty() && !isUuid(fhirUid))
+  if (!fhirUid.empty() && !isSessionUid(fhirUid))
     return usageError("--fhir " + fhirUid + ": not a session uid (8-4-4-4-12 hex digits)");
+  const int commands = !fhirUid.empty() + !addUserName.empty() + !removeUserName.empty() + once + check;
+  if (commands > 1)
+    return usageError("--once, --check-config, --fhir, --add-user and --remove-user go alone");
   const sigset_t signals = handledSignals();
   pthread_sigmask(SIG_BLOCK, &signals, nullptr);
   try {
@@ -251,6 +283,8 @@ int main(int argc, char** argv) {
       return 0;
     }
     if (!fhirUid.empty()) return exportFhir(config, fhirUid, outPath);
+    if (!addUserName.empty()) return addUser(config, addUserName);
+    if (!removeUserName.empty()) return removeUser(config, removeUserName);
     return once ? pullOnce(config, kiosk) : run(config);
   } catch (const ConfigError& e) {
     return fail(e.what());

@@ -48,3 +48,12 @@ armcap_test(hub_fhir_test
   PREFIX hub.
   PROPERTIES ${ARMCAP_HUB_TEST_PROPERTIES})
 add_dependencies(hub_fhir_test armcap-hub)
+
+# The clinic dashboard of the real armcap-hub over HTTPS: logins, patients, progress, sessions.
+armcap_test(hub_dashboard_test
+  SOURCES hub_dashboard_test.cpp
+  LIBS daemon_hub PkgConfig::LIBPQ PkgConfig::HTTPLIB nlohmann_json::nlohmann_json
+  LABELS system
+  PREFIX hub.
+  PROPERTIES ${ARMCAP_HUB_TEST_PROPERTIES})
+add_dependencies(hub_dashboard_test armcap-hub)

@@ -110,6 +110,21 @@ class Kiosk {
   std::unique_ptr<ApiDaemon> daemon_;
 };
 
+/// Records one short session on each kiosk at once and waits until all are processed.
+inline void recordOnEach(const std::vector<Kiosk*>& kiosks, double seconds) {
+  std::vector<int64_t> ids;
+  for (Kiosk* k : kiosks) {
+    ids.push_back(k->startSession());
+    ASSERT_GT(ids.back(), 0) << k->daemon().log();
+  }
+  sleepFor(seconds);
+  for (size_t i = 0; i < kiosks.size(); ++i) {
+    EXPECT_TRUE(kiosks[i]->waitForSamples(ids[i], 10)) << kiosks[i]->daemon().log();
+    ASSERT_TRUE(kiosks[i]->stopSession()) << kiosks[i]->daemon().log();
+  }
+  for (Kiosk* k : kiosks) ASSERT_TRUE(k->waitAllDone()) << k->daemon().log();
+}
+
 /// The real armcap-hub on a configuration the test writes.
 class HubProcess {
  public:
@@ -144,14 +159,19 @@ class HubProcess {
           << extraKioskLines;
   }
 
-  /// armcap-hub --once [args]: its exit code; stdout in `out`, stderr in `err`.
-  int once(std::string& out, std::string& err, const std::vector<std::string>& args = {}) {
-    const std::string outPath = (dir_ / "once.out").string(), errPath = (dir_ / "once.err").string();
+  /// armcap-hub --config FILE args, with stdinText on its standard input: its exit code;
+  /// stdout in `out`, stderr in `err`.
+  int command(const std::vector<std::string>& args, std::string& out, std::string& err,
+              const std::string& stdinText = "") {
+    const std::string outPath = (dir_ / "command.out").string(), errPath = (dir_ / "command.err").string();
+    const std::string inPath = (dir_ / "command.in").string();
+    std::ofstream(inPath, std::ios::binary | std::ios::trunc) << stdinText;
     const pid_t pid = ::fork();
     if (pid == 0) {
+      ::dup2(::open(inPath.c_str(), O_RDONLY), STDIN_FILENO);
       ::dup2(::open(outPath.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644), STDOUT_FILENO);
       ::dup2(::open(errPath.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644), STDERR_FILENO);
-      std::vector<std::string> argv = {kHubPath, "--config", (dir_ / "hub.toml").string(), "--once"};
+      std::vector<std::string> argv = {kHubPath, "--config", (dir_ / "hub.toml").string()};
       argv.insert(argv.end(), args.begin(), args.end());
       std::vector<char*> pointers;
       for (std::string& a : argv) pointers.push_back(a.data());
@@ -164,6 +184,13 @@ class HubProcess {
     out = readText(outPath);
     err = readText(errPath);
     return WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
+  }
+
+  /// armcap-hub --once [args]: its exit code; stdout in `out`, stderr in `err`.
+  int once(std::string& out, std::string& err, const std::vector<std::string>& args = {}) {
+    std::vector<std::string> all = {"--once"};
+    all.insert(all.end(), args.begin(), args.end());
+    return command(all, out, err);
   }
 
   /// armcap-hub as a daemon; its stderr (the log) comes through a pipe to waitForLog().
@@ -211,17 +238,20 @@ class HubProcess {
   }
   const std::string& log() const { return log_; }
 
+  /// The port the daemon logged after `prefix` ("hub: metrics on http://127.0.0.1:"), 0 when
+  /// it logs none within timeout_s; the log's reading position stays.
+  int loggedPort(const std::string& prefix, double timeout_s = 30) {
+    const size_t scannedBefore = scanned_;
+    scanned_ = 0;
+    int port = 0;
+    if (waitForLog(prefix, timeout_s)) port = std::atoi(log_.c_str() + log_.find(prefix) + prefix.size());
+    scanned_ = std::max(scanned_, scannedBefore);
+    return port;
+  }
+
   /// The daemon's /metrics text ("" when it did not answer); the port from its log.
   std::string metrics() {
-    if (metricsPort_ == 0) {
-      const size_t scannedBefore = scanned_;
-      scanned_ = 0;
-      if (waitForLog("hub: metrics on http://127.0.0.1:", 10)) {
-        const size_t at = log_.find("hub: metrics on http://127.0.0.1:") + 33;
-        metricsPort_ = std::atoi(log_.c_str() + at);
-      }
-      scanned_ = std::max(scanned_, scannedBefore);
-    }
+    if (metricsPort_ == 0) metricsPort_ = loggedPort("hub: metrics on http://127.0.0.1:", 10);
     httplib::Client cli("127.0.0.1", metricsPort_);
     cli.set_read_timeout(10);
     const auto res = cli.Get("/metrics");

@@ -123,21 +123,6 @@ size_t expectHubHoldsKiosk(const std::string& db, Kiosk& kiosk) {
   return sessions.size();
 }
 
-// Records one short session on each kiosk at once and waits until all are processed.
-void recordOnEach(const std::vector<Kiosk*>& kiosks, double seconds) {
-  std::vector<int64_t> ids;
-  for (Kiosk* k : kiosks) {
-    ids.push_back(k->startSession());
-    ASSERT_GT(ids.back(), 0) << k->daemon().log();
-  }
-  sleepFor(seconds);
-  for (size_t i = 0; i < kiosks.size(); ++i) {
-    EXPECT_TRUE(kiosks[i]->waitForSamples(ids[i], 10)) << kiosks[i]->daemon().log();
-    ASSERT_TRUE(kiosks[i]->stopSession()) << kiosks[i]->daemon().log();
-  }
-  for (Kiosk* k : kiosks) ASSERT_TRUE(k->waitAllDone()) << k->daemon().log();
-}
-
 // Records `count` sessions of 1.5 s (and 10 samples at least) on the kiosk one after the
 // other and waits until all are processed.
 void recordOneAfterAnother(Kiosk& k, int count) {

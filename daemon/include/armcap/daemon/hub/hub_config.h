@@ -33,12 +33,23 @@ struct HubConfig {
   std::string logLevel = "info";
   /// "IPV4:PORT" of the daemon's /metrics and /healthz (port 0 picks one, logged); "" = none.
   std::string metricsListen = "127.0.0.1:9810";
+  /// "IPV4:PORT" of the clinic dashboard (port 0 picks one, logged); "" = none.
+  std::string dashboardListen;
+  /// PEM files of the dashboard's certificate (its chain) and key: HTTPS. Without them the
+  /// dashboard speaks plain HTTP and may listen on 127.0.0.1 only (behind a local proxy).
+  std::string dashboardCertificate;
+  std::string dashboardKey;
+  double loginLifetime_h = 12;  ///< a clinic user's login lasts this long
+  double silentAfter_h = 24;    ///< a kiosk not pulled successfully for this long is silent
   std::vector<HubKiosk> kiosks;
 };
 
 /// Reads and validates FILE; throws ConfigError with one line naming the key.
 HubConfig loadHubConfig(const std::string& path);
 HubConfig parseHubConfig(const std::string& text, const std::string& fileName);
+
+/// A kiosk's name: 1-64 letters, digits, '-' or '_' (the hub's key, and the dashboard's).
+bool isKioskName(const std::string& name);
 
 /// "SHA256:AB:CD:...", "sha256 Fingerprint=AB:CD:..." (openssl x509 -fingerprint -sha256)
 /// or 64 hex digits with or without colons; false when it is none of them.

@@ -141,6 +141,32 @@ class HubDatabase {
   /// not hold the uid.
   std::optional<HubSessionExport> sessionExport(const std::string& uid);
 
+  /// The kiosk's answer to GET /api/v1/status (JSON text) as of now: its state, fault and
+  /// camera check, for the clinic dashboard.
+  void setKioskStatus(const std::string& name, const std::string& statusJson);
+
+  /// The clinic dashboard's users: adds the user or replaces its password hash (crypt(3)
+  /// form, hub_passwords.h); true when the user is new.
+  bool setClinicUser(const std::string& name, const std::string& passwordHash);
+  /// Removes the user and its logins; false when there was none.
+  bool removeClinicUser(const std::string& name);
+  /// The user's password hash; nullopt when there is no such user.
+  std::optional<std::string> clinicUserHash(const std::string& name);
+  /// A login of the user lasting lifetime_s, under the token (only its SHA-256 is stored);
+  /// expired logins are deleted on the way.
+  void storeLogin(const std::string& token, const std::string& user, double lifetime_s);
+  /// The user of the token's login while it lasts; nullopt otherwise.
+  std::optional<std::string> loginUser(const std::string& token);
+  void endLogin(const std::string& token);
+
+  /// The clinic dashboard's answers as JSON text (daemon/hub/hub.md "Clinic dashboard"):
+  /// every kiosk's patient at a glance (a kiosk with no successful pull for silentAfter_s is
+  /// silent); one patient's sessions with their measures, nullopt for an unknown kiosk; one
+  /// session with its angles and measures, nullopt for a uid the hub does not hold.
+  std::string patientsJson(double silentAfter_s);
+  std::optional<std::string> patientJson(const std::string& kiosk);
+  std::optional<std::string> sessionJson(const std::string& uid);
+
   /// Stores one session in one transaction, keyed by its uid (inserted or replaced, so a
   /// repeat stores the same rows again), and in the same transaction moves the kiosk's cursor
   /// up to the session's change number and counts it in the pull record: after a crash
