@@ -493,7 +493,7 @@ trends AS (
   LEFT JOIN measured before ON before.kiosk = latest.kiosk AND before.n = 2
   LEFT JOIN session_measures p ON p.session_uid = before.uid AND p.measure = m.measure
   WHERE latest.n = 1 GROUP BY latest.kiosk)
-SELECT json_build_object('now', iso_utc(now()), 'patients', coalesce(json_agg(json_build_object(
+SELECT json_build_object('now', iso_utc(now()), 'silent_after_h', $1::float8 / 3600, 'patients', coalesce(json_agg(json_build_object(
   'kiosk', k.name, 'patient', k.patient,
   'sessions', (SELECT count(*) FROM sessions s WHERE s.kiosk = k.name),
   'last_session', CASE WHEN l.uid IS NULL THEN NULL ELSE json_build_object(
@@ -504,7 +504,7 @@ SELECT json_build_object('now', iso_utc(now()), 'patients', coalesce(json_agg(js
   'days_with_session_last_30', (SELECT count(DISTINCT (s.started_at AT TIME ZONE 'UTC')::date)
       FROM sessions s WHERE s.kiosk = k.name AND s.started_at > now() - interval '30 days'),
   'last_pull_at', iso_utc(k.last_success_at),
-  'silent', k.last_success_at IS NULL OR k.last_success_at < now() - $1 * interval '1 second',
+  'silent', k.last_success_at IS NULL OR k.last_success_at < now() - $1::float8 * interval '1 second',
   'pull_error', k.last_error,
   'status_at', iso_utc(k.status_at),
   'kiosk_state', k.status->>'state',

@@ -57,3 +57,15 @@ armcap_test(hub_dashboard_test
   PREFIX hub.
   PROPERTIES ${ARMCAP_HUB_TEST_PROPERTIES})
 add_dependencies(hub_dashboard_test armcap-hub)
+
+# The clinic dashboard in headless Chromium (dashboard_browser.py drives it over the DevTools
+# protocol) against the real armcap-hub holding three real kiosks' sessions.
+armcap_test(hub_dashboard_browser_test
+  SOURCES hub_dashboard_browser_test.cpp
+  LIBS daemon_storage PkgConfig::LIBPQ PkgConfig::HTTPLIB nlohmann_json::nlohmann_json
+  LABELS system
+  PREFIX hub.
+  PROPERTIES ${ARMCAP_HUB_TEST_PROPERTIES})
+target_compile_definitions(hub_dashboard_browser_test PRIVATE
+  HUB_DASHBOARD_BROWSER_SCRIPT="${CMAKE_CURRENT_SOURCE_DIR}/dashboard_browser.py")
+add_dependencies(hub_dashboard_browser_test armcapd armcap-hub)

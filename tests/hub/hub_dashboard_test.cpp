@@ -208,6 +208,7 @@ TEST(HubDashboard, CliniciansLogInAndSeeEveryPatientProgressAndSessionFromTheDat
   // All patients at a glance.
   const json patients = web.get("/api/patients").parsed();
   ASSERT_TRUE(patients.is_object()) << patients;
+  EXPECT_EQ(patients["silent_after_h"].get<double>(), 24);
   ASSERT_EQ(patients["patients"].size(), 3u) << patients;
   const json& ann = patients["patients"][0];
   const json& bob = patients["patients"][1];

@@ -50,6 +50,7 @@ async function showPatients() {
   const data = await getJson("/api/patients");
   showOnly("patients-view");
   crumbs([["patients"]]);
+  $("silent-after").textContent = `${fmt(data.silent_after_h, 0)} h`;
   const body = $("patients").querySelector("tbody");
   body.textContent = "";
   for (const p of data.patients) {
