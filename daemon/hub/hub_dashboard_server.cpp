@@ -94,7 +94,8 @@ struct HubDashboardServer::Impl {
     const std::string name = request["name"].get<std::string>();
     const std::optional<std::string> hash = isClinicUserName(name) ? db().clinicUserHash(name) : std::nullopt;
     if (!hash || !passwordMatches(request["password"].get<std::string>(), *hash)) {
-      logWarning("hub: dashboard: refused a login as \"%s\"", name.substr(0, 64).c_str());
+      logWarning("hub: dashboard: refused a login as %s",
+                 isClinicUserName(name) ? ("\"" + name + "\"").c_str() : "an impossible user name");
       return error(401, "wrong user name or password");
     }
     const std::string token = newLoginToken();
