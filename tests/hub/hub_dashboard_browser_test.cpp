@@ -41,9 +41,7 @@ TEST(HubDashboardBrowser, ClinicianLogsInSeesThreePatientsAProgressAndASession) 
 
   HubProcess hub(db);
   const std::string cert = (hub.dir() / "cert.pem").string(), key = (hub.dir() / "key.pem").string();
-  ASSERT_EQ(std::system(("openssl req -x509 -newkey ec -pkeyopt ec_paramgen_curve:prime256v1 -nodes"
-                         " -days 2 -subj /CN=127.0.0.1 -addext subjectAltName=IP:127.0.0.1 -keyout " +
-                         key + " -out " + cert + " >/dev/null 2>&1").c_str()), 0);
+  ASSERT_TRUE(makeSelfSignedCertificate(cert, key));
   std::string spki;
   ASSERT_EQ(run("openssl x509 -pubkey -noout -in " + cert + " | openssl pkey -pubin -outform der"
                 " | openssl dgst -sha256 -binary | base64", spki), 0);

@@ -129,9 +129,7 @@ TEST(HubDashboard, CliniciansLogInAndSeeEveryPatientProgressAndSessionFromTheDat
 
   HubProcess hub(conn);
   const std::string cert = (hub.dir() / "cert.pem").string(), key = (hub.dir() / "key.pem").string();
-  ASSERT_EQ(std::system(("openssl req -x509 -newkey ec -pkeyopt ec_paramgen_curve:prime256v1 -nodes"
-                         " -days 2 -subj /CN=127.0.0.1 -addext subjectAltName=IP:127.0.0.1 -keyout " +
-                         key + " -out " + cert + " >/dev/null 2>&1").c_str()), 0);
+  ASSERT_TRUE(makeSelfSignedCertificate(cert, key));
   const auto writeConfig = [&](const std::string& dashboardLines) {
     std::ofstream(hub.dir() / "hub.toml") << "[hub]\ndatabase = \"" << conn
                                           << "\"\nmetrics_listen = \"\"\n" << dashboardLines;
@@ -144,6 +142,11 @@ TEST(HubDashboard, CliniciansLogInAndSeeEveryPatientProgressAndSessionFromTheDat
   writeConfig("dashboard_listen = \"127.0.0.1:0\"\ndashboard_certificate = \"" + cert + "\"\n");
   EXPECT_EQ(hub.command({"--check-config"}, out, err), 1);
   EXPECT_NE(err.find("dashboard_key: HTTPS needs both"), std::string::npos) << err;
+  // A certificate as its own key does not load: the daemon stops at once with one line.
+  writeConfig("dashboard_listen = \"127.0.0.1:0\"\ndashboard_certificate = \"" + cert +
+              "\"\ndashboard_key = \"" + cert + "\"\n");
+  EXPECT_EQ(hub.command({}, out, err), 1);
+  EXPECT_NE(err.find("not a matching PEM certificate and private key"), std::string::npos) << err;
   writeConfig("dashboard_listen = \"127.0.0.1:0\"\ndashboard_certificate = \"" + cert +
               "\"\ndashboard_key = \"" + key + "\"\nsilent_after_h = 24\n");
 

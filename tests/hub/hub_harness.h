@@ -16,6 +16,7 @@
 
 #include <chrono>
 #include <cmath>
+#include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <memory>
@@ -109,6 +110,14 @@ class Kiosk {
   std::string name_;
   std::unique_ptr<ApiDaemon> daemon_;
 };
+
+/// A self-signed EC certificate for 127.0.0.1 and its key, as PEM files (openssl req); false
+/// when openssl failed.
+inline bool makeSelfSignedCertificate(const std::string& cert, const std::string& key) {
+  return std::system(("openssl req -x509 -newkey ec -pkeyopt ec_paramgen_curve:prime256v1 -nodes"
+                      " -days 2 -subj /CN=127.0.0.1 -addext subjectAltName=IP:127.0.0.1 -keyout " +
+                      key + " -out " + cert + " >/dev/null 2>&1").c_str()) == 0;
+}
 
 /// Records one short session on each kiosk at once and waits until all are processed.
 inline void recordOnEach(const std::vector<Kiosk*>& kiosks, double seconds) {

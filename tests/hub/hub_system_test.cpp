@@ -426,9 +426,7 @@ TEST(HubSystem, HttpsKioskIsPulledOnlyWithItsPinnedCertificate) {
   Kiosk k("tls");
   const std::string cert = (k.daemon().dir() / "cert.pem").string();
   const std::string key = (k.daemon().dir() / "key.pem").string();
-  ASSERT_EQ(std::system(("openssl req -x509 -newkey ec -pkeyopt ec_paramgen_curve:prime256v1 -nodes"
-                         " -days 2 -subj /CN=127.0.0.1 -addext subjectAltName=IP:127.0.0.1 -keyout " + key + " -out " + cert +
-                         " >/dev/null 2>&1").c_str()), 0);
+  ASSERT_TRUE(makeSelfSignedCertificate(cert, key));
   k.daemon().tlsCert = cert;
   k.daemon().tlsKey = key;
   ASSERT_TRUE(k.start()) << k.daemon().log();
