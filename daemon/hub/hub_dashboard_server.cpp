@@ -73,6 +73,7 @@ struct HubDashboardServer::Impl {
   bool tls = false;
   std::string certificatePem, keyPem;
   std::unique_ptr<HubDatabase> connection;  // the MHD thread's own, opened at need
+  std::string unknownUserHash;               // of a random password, made at the first login
   MHD_Daemon* mhd = nullptr;
   int port = 0;
 
@@ -93,7 +94,11 @@ struct HubDashboardServer::Impl {
       return error(400, "expected {\"name\": \"...\", \"password\": \"...\"}");
     const std::string name = request["name"].get<std::string>();
     const std::optional<std::string> hash = isClinicUserName(name) ? db().clinicUserHash(name) : std::nullopt;
-    if (!hash || !passwordMatches(request["password"].get<std::string>(), *hash)) {
+    // An unknown user costs the same hash as a known one: the answer's time tells nothing.
+    if (unknownUserHash.empty()) unknownUserHash = hashPassword(newLoginToken());
+    const bool matches = passwordMatches(request["password"].get<std::string>(),
+                                         hash ? *hash : unknownUserHash);
+    if (!hash || !matches) {
       logWarning("hub: dashboard: refused a login as %s",
                  isClinicUserName(name) ? ("\"" + name + "\"").c_str() : "an impossible user name");
       return error(401, "wrong user name or password");

@@ -475,12 +475,16 @@ void HubDatabase::endLogin(const std::string& token) {
 // as the shortest text that reads back to the same double, NULL as null.
 std::string HubDatabase::patientsJson(double silentAfter_s) {
   const Result r = impl_->exec("read the patients", R"sql(
-WITH last AS (
-  SELECT DISTINCT ON (kiosk) kiosk, uid, started_at, state, duration_s, mounting
-  FROM sessions ORDER BY kiosk, started_at DESC, uid),
-measured AS (
-  SELECT kiosk, uid, row_number() OVER (PARTITION BY kiosk ORDER BY started_at DESC, uid) AS n
-  FROM sessions s WHERE EXISTS (SELECT 1 FROM session_measures m WHERE m.session_uid = s.uid)),
+WITH last AS (  -- per kiosk by its index (kiosk, started_at): a year of sessions is not read
+  SELECT k.name AS kiosk, l.* FROM kiosks k CROSS JOIN LATERAL (
+    SELECT uid, started_at, state, duration_s, mounting FROM sessions s WHERE s.kiosk = k.name
+    ORDER BY started_at DESC, uid LIMIT 1) l),
+measured AS (  -- the kiosk's two latest sessions with measures, n = 1 the latest
+  SELECT k.name AS kiosk, m.uid, row_number() OVER (PARTITION BY k.name ORDER BY m.started_at DESC, m.uid) AS n
+  FROM kiosks k CROSS JOIN LATERAL (
+    SELECT uid, started_at FROM sessions s WHERE s.kiosk = k.name
+      AND EXISTS (SELECT 1 FROM session_measures v WHERE v.session_uid = s.uid)
+    ORDER BY started_at DESC, uid LIMIT 2) m),
 trends AS (
   SELECT latest.kiosk, json_object_agg(m.measure, json_build_object(
       'latest', m.median, 'previous', p.median,

@@ -32,7 +32,8 @@ std::string hashPassword(const std::string& password) {
 }
 
 bool passwordMatches(const std::string& password, const std::string& hash) {
-  if (hash.empty() || hash[0] != '$') return false;
+  // crypt_rn reads a C string: a password with a NUL in it would be cut short there.
+  if (hash.empty() || hash[0] != '$' || password.find('\0') != std::string::npos) return false;
   auto data = std::make_unique<crypt_data>();
   const char* again = crypt_rn(password.c_str(), hash.c_str(), data.get(), sizeof *data);
   if (!again || std::strlen(again) != hash.size()) return false;

@@ -13,7 +13,8 @@ bool isClinicUserName(const std::string& name);
 /// when libcrypt cannot make one.
 std::string hashPassword(const std::string& password);
 
-/// The password hashes to `hash` (compared in constant time); false for any malformed hash.
+/// The password hashes to `hash` (compared in constant time); false for any malformed hash
+/// and for a password with a NUL character.
 bool passwordMatches(const std::string& password, const std::string& hash);
 
 /// 32 random bytes (getrandom) as 64 hex digits: a login cookie's value.

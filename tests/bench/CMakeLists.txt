@@ -37,3 +37,9 @@ add_dependencies(bench_api_abuse armcapd)
 
 # vision: `armcap process` throughput on a recording, per stage (decode, tracking, depth, IK)
 armcap_bench(bench_process SOURCES bench_process.cpp LIBS daemon_pipeline)
+
+# hub: the clinic dashboard's queries on 50 kiosks x a year of daily sessions (ms, bytes);
+# needs a PostgreSQL server (tests/hub/test_postgres.sh start DIR; ARMCAP_TEST_POSTGRES=DIR)
+if(TARGET daemon_hub)
+  armcap_bench(bench_hub_dashboard SOURCES bench_hub_dashboard.cpp LIBS daemon_hub PkgConfig::LIBPQ)
+endif()

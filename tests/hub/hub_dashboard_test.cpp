@@ -185,11 +185,16 @@ TEST(HubDashboard, CliniciansLogInAndSeeEveryPatientProgressAndSessionFromTheDat
   // Wrong passwords, unknown users, bad bodies: 4xx, no cookie.
   EXPECT_EQ(web.post("/api/login", R"({"name": "nurse", "password": "wrong password"})").status, 401);
   EXPECT_EQ(web.post("/api/login", R"({"name": "nobody", "password": "correct horse battery"})").status, 401);
+  EXPECT_EQ(web.post("/api/login", R"({"name": "nurse", "password": "correct horse battery\u0000x"})").status, 401);
+  EXPECT_EQ(web.post("/api/login", R"({"name": "nurse\n<6>forged", "password": "x"})").status, 401);
   EXPECT_EQ(web.post("/api/login", R"({"name": "nurse"})").status, 400);
   EXPECT_EQ(web.post("/api/login", "name=nurse").status, 400);
   EXPECT_EQ(web.post("/api/login", std::string(8000, '{')).status, 413);
   EXPECT_EQ(web.get("/api/login").status, 405);
   EXPECT_EQ(queryValue(conn, "SELECT count(*) FROM clinic_logins"), "0");
+  // A name with a line break cannot forge a log line.
+  EXPECT_TRUE(hub.waitForLog("refused a login as an impossible user name", 10)) << hub.log();
+  EXPECT_EQ(hub.log().find("forged"), std::string::npos) << hub.log();
 
   const Reply login = web.post("/api/login", json{{"name", "nurse"}, {"password", kPassword}}.dump());
   ASSERT_EQ(login.status, 200) << login.body;

@@ -111,7 +111,6 @@ async function refreshSessions() {
   }
 }
 
-// Nice round tick spacing covering [lo, hi] with about n ticks.
 // Two views of the hand marker: side (X forward, Y up) and front (Z lateral, Y up), each
 // with equal scales on both axes so the path's shape is true.
 function plotHand(hand) {

@@ -17,6 +17,7 @@ function el(tag, attrs, text) {
 const fmt = (v, digits) => (v === null || v === undefined || Number.isNaN(v)) ? "–"
                                                                                : Number(v).toFixed(digits);
 
+// Nice round tick spacing covering [lo, hi] with about n ticks.
 function ticks(lo, hi, n) {
   const span = hi - lo || 1;
   const raw = span / n, mag = Math.pow(10, Math.floor(Math.log10(raw)));
