@@ -41,7 +41,7 @@ packages=(
   librsvg2-bin poppler-utils groff-base   # marker sheet renders; man page check
   clang-14 libclang-rt-14-dev
   sqlite3 systemd
-  chromium openssl curl          # tests/api: headless dashboard test, TLS certificate, curl
+  chromium openssl curl python3  # tests/api, tests/hub: headless dashboard tests (python3 drives the hub's), TLS, curl
   lintian                        # tests/deploy: the Debian package check
   libpq-dev libssl-dev           # armcap-hub: PostgreSQL's client library, certificate pinning
   postgresql-15                  # tests/hub: the server the hub's tests start (as a non-root user)
