@@ -3,7 +3,6 @@
 
 #include <armcap/daemon/event_loop.h>
 #include <armcap/daemon/marker_pipeline.h>
-#include <armcap/daemon/thread_priority.h>
 #include <armcap/hal/recording.h>
 
 #include <time.h>
@@ -503,7 +502,6 @@ void CaptureLoop::cameraCheckFrame(const hal::Frame& frame) {
 
 // Check thread: evaluates each check the capture thread hands over, then cameraChecked.
 void CaptureLoop::runChecks() {
-  lowerThisThreadsPriority(ThreadPriority::Low);
   std::unique_lock<std::mutex> lock(checkMutex_);
   for (;;) {
     checkWake_.wait(lock, [&] { return checkStopping_ || checkToEvaluate_ != nullptr; });

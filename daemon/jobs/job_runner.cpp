@@ -2,8 +2,9 @@
 #include <armcap/daemon/job_runner.h>
 
 #include <armcap/daemon/event_loop.h>
-#include <armcap/daemon/thread_priority.h>
 
+#include <sched.h>
+#include <sys/resource.h>
 #include <time.h>
 
 #include <chrono>
@@ -21,6 +22,16 @@ int localMinuteOfDay() {
   localtime_r(&now, &parts);
   return parts.tm_hour * 60 + parts.tm_min;
 }
+
+namespace {
+// Nice 19 and SCHED_IDLE for the calling thread only (Linux: both apply per thread), so the
+// IK never takes CPU the capture thread wants. Failure is harmless: the job just runs.
+void lowerThisThreadsPriority() {
+  sched_param none{};
+  sched_setscheduler(0, SCHED_IDLE, &none);
+  setpriority(PRIO_PROCESS, 0, 19);
+}
+}  // namespace
 
 JobRunner::JobRunner(const std::string& databasePath, JobRunnerSettings settings,
                      JobProcessor processor, StartedFn onStarted, FinishedFn onFinished)
@@ -74,7 +85,7 @@ bool JobRunner::healthy(double now_s) const {
 void JobRunner::run() {
   // settings_ under the lock: setSettings() (a SIGHUP reload) may run while we start.
   std::unique_lock<std::mutex> lock(mutex_);
-  if (settings_.lowPriority) lowerThisThreadsPriority(ThreadPriority::Idle);
+  if (settings_.lowPriority) lowerThisThreadsPriority();
   while (!stopping_) {
     wake_.wait_for(lock, std::chrono::seconds(1), [&] { return stopping_ || lookForWork_; });
     heartbeat_s_ = monotonicSeconds();

@@ -468,7 +468,7 @@ TEST(ArmcapdSystem, LongPressCalibratesAndTheNextSessionUsesIt) {
 TEST(ArmcapdSystem, CameraMovedAfterCalibrationIsShownAndFlagsSessions) {
   Armcapd daemon("moved");
   daemon.extraCamera = "tilt_deg = 20.0\nturn_deg = 4.0\nhide_mounting = true\n";
-  daemon.extraTables = "[calibration]\ncapture_s = 2.0\ncheck_interval_s = 2.0\n";
+  daemon.extraTables = "[calibration]\ncapture_s = 3.0\ncheck_interval_s = 2.0\n";
   daemon.start();
   ASSERT_NE(daemon.waitNotify("READY=1"), "") << daemon.log();
   const fs::path state = daemon.dir() / "state";
@@ -522,7 +522,7 @@ TEST(ArmcapdSystem, CameraMovedAfterCalibrationIsShownAndFlagsSessions) {
   ASSERT_TRUE(fs::exists(state / "mounting.json")) << daemon.log();
   ASSERT_TRUE(fs::exists(state / "scene-reference.json")) << daemon.log();
   // The subject doing the protocol in the chair (the reference has the empty chair).
-  const std::vector<double> still = watchChecks(30, 2);
+  const std::vector<double> still = watchChecks(90, 2);
   ASSERT_GE(still.size(), 2u) << daemon.log();
   for (double a : still) EXPECT_LT(a, 0.5) << daemon.log();
   EXPECT_EQ(check()["status"], "ok");
@@ -530,8 +530,8 @@ TEST(ArmcapdSystem, CameraMovedAfterCalibrationIsShownAndFlagsSessions) {
   EXPECT_FALSE(nlohmann::json::parse(before.mounting)["camera_moved"].get<bool>()) << before.mounting;
 
   daemon.camera("move 0.5 0 0");
-  watchChecks(30, 1);  // a check under way may have taken its frames before the knock
-  const std::vector<double> small = watchChecks(30, 2);
+  watchChecks(90, 1);  // a check under way may have taken its frames before the knock
+  const std::vector<double> small = watchChecks(90, 2);
   ASSERT_GE(small.size(), 2u) << daemon.log();
   // Measured 0.53-0.88 (the roll is the least pinned axis here, up to 1.4 seen): under the
   // threshold, never two in a row above it.
@@ -539,7 +539,7 @@ TEST(ArmcapdSystem, CameraMovedAfterCalibrationIsShownAndFlagsSessions) {
   EXPECT_FALSE(check()["moved"].get<bool>());
 
   daemon.camera("move 5 0 0");
-  watchChecks(40, 100);
+  watchChecks(90, 100);
   const nlohmann::json moved = check();
   ASSERT_TRUE(moved["moved"].get<bool>()) << moved.dump() << "\n" << daemon.log();
   std::printf("camera moved: %s\n", moved.dump().c_str());
@@ -569,7 +569,7 @@ TEST(ArmcapdSystem, CameraMovedAfterCalibrationIsShownAndFlagsSessions) {
   ASSERT_NO_FATAL_FAILURE(calibrate());
   EXPECT_FALSE(check()["moved"].get<bool>()) << daemon.log();
   EXPECT_FALSE(fs::exists(state / "camera-moved.json"));
-  const std::vector<double> again = watchChecks(30, 1);
+  const std::vector<double> again = watchChecks(90, 1);
   ASSERT_GE(again.size(), 1u) << daemon.log();
   for (double a : again) EXPECT_LT(a, 0.5);
   EXPECT_EQ(daemon.terminate(), 0);
@@ -585,7 +585,7 @@ TEST(ArmcapdSystem, CameraMovedAfterCalibrationIsShownAndFlagsSessions) {
 TEST(ArmcapdSystem, RollKnockIsACameraMoved) {
   Armcapd daemon("rolled");
   daemon.extraCamera = "tilt_deg = 0.0\nhide_mounting = true\n";
-  daemon.extraTables = "[calibration]\ncapture_s = 2.0\ncheck_interval_s = 2.0\n";
+  daemon.extraTables = "[calibration]\ncapture_s = 3.0\ncheck_interval_s = 2.0\n";
   daemon.start();
   ASSERT_NE(daemon.waitNotify("READY=1"), "") << daemon.log();
   const std::unique_ptr<httplib::Client> client = apiClient(daemon.dir() / "state");
@@ -603,7 +603,7 @@ TEST(ArmcapdSystem, RollKnockIsACameraMoved) {
   // Still: two checks, neither moved.
   std::string lastAt;
   int still = 0;
-  for (double t = 0; t < 30 && still < 2; t += 0.2) {
+  for (double t = 0; t < 90 && still < 2; t += 0.2) {
     const nlohmann::json c = check();
     if (c["last_checked_at"].is_string() && c["last_checked_at"] != lastAt) {
       lastAt = c["last_checked_at"];

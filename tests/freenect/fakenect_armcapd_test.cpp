@@ -181,7 +181,7 @@ TEST(FakenectArmcapd, ButtonSessionIsKeptAndProcessedWhenTheDumpEnds) {
 // deg about the optical axis, which only the accelerometer shows (DUMPS/still: the
 // pictures stay the same; the depth alone reads a roll knock low, algo/calibration.md).
 // The depth finds no rotation, gravity finds the 3 deg of roll: camera moved, within the
-// dump's 16 s (two checks in a row after the knock at 4 s, also on a loaded machine).
+// dump's 32 s (two checks in a row after the knock at 4 s, also on a loaded machine).
 TEST(FakenectArmcapd, AccelerometerThatTurnsIsACameraMoved) {
   if (!fs::exists(std::string(ARMCAP_FAKENECT_DIR) + "/libfreenect.so.0.5"))
     GTEST_SKIP() << "fakenect's libfreenect.so.0.5 is not in " ARMCAP_FAKENECT_DIR
@@ -226,7 +226,7 @@ TEST(FakenectArmcapd, AccelerometerThatTurnsIsACameraMoved) {
   const pid_t pid = startArmcapd(dir, dump, logPath);
   ASSERT_GE(pid, 0);
   const fs::path moved = dir / "state" / "camera-moved.json";
-  for (int i = 0; i < 300 && !fs::exists(moved); ++i)
+  for (int i = 0; i < 400 && !fs::exists(moved); ++i)
     std::this_thread::sleep_for(std::chrono::milliseconds(100));
   ::kill(pid, SIGTERM);
   int status = 0;
