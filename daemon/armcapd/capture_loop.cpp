@@ -37,6 +37,7 @@ struct CaptureLoop::Calibration {
   std::vector<hal::Frame> gravityFrames;  // spread over the capture, for its gravity
   double lastGravityFrame_s = 0;
   int frames = 0;
+  int minFrames = algo::MountingParams{}.minFrames;  // sheet frames a verdict needs
 };
 
 // A camera check: grids of consecutive frames (capture thread), then the rotation against
@@ -54,6 +55,7 @@ struct CaptureLoop::CameraCheckCapture {
 namespace {
 constexpr int kReferenceEveryNthFrame = 3;
 constexpr size_t kReferenceMaxFrames = 40;
+constexpr double kCalibrationStretch = 3.0;
 }  // namespace
 
 CaptureLoop::CaptureLoop(CameraMaker makeCamera, SamplerMaker makeSampler, SampleWriter& writer,
@@ -445,7 +447,12 @@ void CaptureLoop::calibrateFrame(const hal::Frame& frame, double now) {
     c.gravityFrames.push_back(frame);
     c.lastGravityFrame_s = now;
   }
-  if (now - c.started_s < c.duration_s) return;
+  // A camera slower than it should be (a loaded box) has the capture run on, up to
+  // kCalibrationStretch times its length, until enough frames showed the sheet to decide.
+  const double elapsed = now - c.started_s;
+  const bool enoughFrames = !c.calibrator || c.calibrator->framesPosed() >= c.minFrames;
+  if (elapsed < c.duration_s || (!enoughFrames && elapsed < kCalibrationStretch * c.duration_s))
+    return;
   SceneReference reference;
   if (c.calibrator) {
     mounting = c.calibrator->result();

@@ -354,7 +354,8 @@ const std::vector<Key>& keyTable() {
 
     // [calibration]: measuring the mounting, and "camera moved".
     k.push_back(number("calibration", "capture_s", "s", 0.5, 60, kLive,
-                       "frames of the calibration sheet are captured for this long",
+                       "frames of the calibration sheet are captured for this long (up to 3 times as long "
+                       "while fewer than 10 frames showed the sheet: a slow camera)",
                        ARMCAP_FIELD(daemon.calibration.capture_s)));
     k.push_back(number("calibration", "check_interval_s", "s", 1, 86400, kLive,
                        "\"camera moved\": idle or recording, the camera is checked this often",
