@@ -69,6 +69,7 @@ pkg_check_modules(SQLITE3 REQUIRED IMPORTED_TARGET sqlite3)
 pkg_check_modules(LIBSYSTEMD REQUIRED IMPORTED_TARGET libsystemd)
 pkg_check_modules(HTTPLIB REQUIRED IMPORTED_TARGET cpp-httplib)
 pkg_check_modules(MICROHTTPD REQUIRED IMPORTED_TARGET libmicrohttpd)
+pkg_check_modules(GNUTLS REQUIRED IMPORTED_TARGET gnutls)  # armcapd's self-made TLS certificate
 if(ARMCAP_WITH_OPENNI2)
   pkg_check_modules(OPENNI2 IMPORTED_TARGET libopenni2)
   if(NOT OPENNI2_FOUND)

@@ -36,7 +36,7 @@ packages=(
   cmake ninja-build g++ pkg-config ccache
   libopencv-dev libopencv-contrib-dev libopenni2-dev libfreenect-dev
   libeigen3-dev libnlopt-cxx-dev libgpiod-dev libsystemd-dev libsqlite3-dev
-  libmicrohttpd-dev libcpp-httplib-dev nlohmann-json3-dev libtomlplusplus-dev libcli11-dev
+  libmicrohttpd-dev libgnutls28-dev libcpp-httplib-dev nlohmann-json3-dev libtomlplusplus-dev libcli11-dev
   libgtest-dev libgmock-dev libbenchmark-dev
   librsvg2-bin poppler-utils groff-base   # marker sheet renders; man page check
   clang-14 libclang-rt-14-dev

@@ -13,7 +13,8 @@ add_custom_command(
   COMMENT "Embedding the dashboard (index.html, plot.js, app.js, style.css)")
 
 armcap_library(daemon_api ROOT ${ARMCAP_DAEMON_INCLUDE}
-  SOURCES api_server.cpp api_views.cpp api_token.cpp api_recordings.cpp ${ARMCAP_DASHBOARD_CPP}
+  SOURCES api_server.cpp api_views.cpp api_token.cpp api_recordings.cpp tls_certificate.cpp
+          ${ARMCAP_DASHBOARD_CPP}
   PUBLIC daemon_storage daemon_system
-  PRIVATE daemon_formats algo_metrics PkgConfig::MICROHTTPD nlohmann_json::nlohmann_json)
+  PRIVATE daemon_formats algo_metrics PkgConfig::MICROHTTPD PkgConfig::GNUTLS nlohmann_json::nlohmann_json)
 target_include_directories(daemon_api PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})

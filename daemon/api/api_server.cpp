@@ -20,6 +20,7 @@
 #include <armcap/daemon/api_server.h>
 
 #include <armcap/daemon/log.h>
+#include <armcap/daemon/tls_certificate.h>
 
 #include "api_views.h"
 #include "dashboard_assets.h"
@@ -139,6 +140,23 @@ bool splitListen(const std::string& listen, std::string& host, int& port) {
     return false;
   port = std::stoi(portText);
   return port <= 65535 && !host.empty();
+}
+
+// What a self-made certificate names: the listen address when it is one address, loopback,
+// and the box's host name, so that `curl --cacert` and browsers match it by name; armcap-hub
+// pins the certificate and ignores names.
+std::vector<std::string> certificateNames(const std::string& listenHost) {
+  std::vector<std::string> candidates;
+  char hostName[256] = {};
+  if (::gethostname(hostName, sizeof hostName - 1) == 0 && hostName[0] != '\0')
+    candidates.emplace_back(hostName);
+  if (listenHost != "0.0.0.0" && listenHost != "::") candidates.push_back(listenHost);
+  for (const char* loopback : {"localhost", "127.0.0.1", "::1"}) candidates.emplace_back(loopback);
+  std::vector<std::string> names;  // the first is the certificate's common name
+  for (const std::string& name : candidates)
+    if (!name.empty() && std::find(names.begin(), names.end(), name) == names.end())
+      names.push_back(name);
+  return names;
 }
 
 std::string readWhole(const std::string& path) {
@@ -1059,8 +1077,15 @@ void ApiServer::start() {
     d.token = token;
   }
 
-  d.useTls = !d.settings.tlsCert.empty() || !d.settings.tlsKey.empty();
-  if (d.useTls) {
+  d.useTls = d.settings.tlsSelfSigned || !d.settings.tlsCert.empty() || !d.settings.tlsKey.empty();
+  std::string tlsNote;  // the certificate and its fingerprint, for the log once it serves
+  if (d.settings.tlsSelfSigned) {
+    const TlsIdentity identity = loadOrCreateSelfSignedTls(d.settings.stateDir, certificateNames(host));
+    d.tlsCertPem = identity.certificatePem;
+    d.tlsKeyPem = identity.keyPem;
+    tlsNote = identity.certificatePath + (identity.created ? " (made now)" : "") + ", fingerprint " +
+              identity.fingerprint;
+  } else if (d.useTls) {
     if (d.settings.tlsCert.empty() || d.settings.tlsKey.empty())
       throw ApiError("[api] tls_cert and tls_key: set both for HTTPS, or neither");
     for (const std::string& file : {d.settings.tlsCert, d.settings.tlsKey})
@@ -1072,6 +1097,13 @@ void ApiServer::start() {
   d.routes.clear();  // a start that failed before may have listed them (the daemon retries)
   d.installRoutes();
   d.startMhd();
+  if (d.useTls && tlsNote.empty()) {
+    try {  // libmicrohttpd took the pair: the certificate parses
+      tlsNote = d.settings.tlsCert + ", fingerprint " + certificateFingerprint(d.tlsCertPem, d.settings.tlsCert);
+    } catch (const ApiError& e) {
+      tlsNote = e.what();
+    }
+  }
   try {
     d.bindListenSocket(host, port);
     if (::pipe2(d.wakeFds, O_CLOEXEC) != 0)
@@ -1110,6 +1142,7 @@ void ApiServer::start() {
   if (!written || ec)
     logWarning("api: cannot write %s: %s", portFile.c_str(),
                written ? ec.message().c_str() : "write failed (disk full?)");
+  if (d.useTls) logInfo("api: TLS certificate %s", tlsNote.c_str());
   logInfo("api: listening on %s (%d worker threads)", url().c_str(), threads);
 }
 
@@ -1172,7 +1205,8 @@ void ApiServer::reloadToken() {
 int ApiServer::port() const { return impl_->boundPort; }
 
 bool ApiServer::tls() const {
-  return !impl_->settings.tlsCert.empty() && !impl_->settings.tlsKey.empty();
+  const ApiSettings& s = impl_->settings;
+  return s.tlsSelfSigned || (!s.tlsCert.empty() && !s.tlsKey.empty());
 }
 
 std::string ApiServer::url() const {

@@ -181,6 +181,7 @@ ApiSettings apiSettingsFrom(const DaemonConfig& config) {
   s.tokenFile = config.api.tokenFile;
   s.tlsCert = config.api.tlsCert;
   s.tlsKey = config.api.tlsKey;
+  s.tlsSelfSigned = config.api.tls == "self-signed";
   s.maxConnections = config.api.maxConnections;
   s.maxConnectionsPerAddress = config.api.maxConnectionsPerAddress;
   s.requestTimeout_s = config.api.requestTimeout_s;

@@ -5,6 +5,7 @@
 #include <armcap/daemon/formats.h>
 #include <armcap/daemon/settings.h>
 #include <armcap/daemon/storage.h>
+#include <armcap/daemon/tls_certificate.h>
 #include <armcap/daemon/version.h>
 
 #include "appliance_impl.h"
@@ -15,6 +16,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <sstream>
 #include <string>
 
 namespace {
@@ -76,6 +78,29 @@ int listSessions(const DaemonConfig& config) {
   return 0;
 }
 
+// --fingerprint: the SHA-256 of the certificate the API serves, as armcap-hub's `fingerprint`
+// takes it. Reads only: the self-made certificate appears at armcapd's first start, as the
+// user armcapd runs as, so that its key stays that user's.
+int printFingerprint(const DaemonConfig& config) {
+  std::string path;
+  if (config.api.tls == "self-signed")
+    path = selfSignedCertificatePath(config.storage.stateDir);
+  else if (!config.api.tlsCert.empty())
+    path = config.api.tlsCert;
+  else
+    return fail("the API serves plain HTTP: no certificate (set [api] tls = \"self-signed\", or "
+                "tls_cert and tls_key)");
+  std::ifstream in(path, std::ios::binary);
+  if (!in)
+    return fail(path + ": cannot read the certificate" +
+                (config.api.tls == "self-signed" ? std::string(" (armcapd makes it at its first start)")
+                                                 : std::string()));
+  std::stringstream pem;
+  pem << in.rdbuf();
+  std::printf("%s\n", certificateFingerprint(pem.str(), path).c_str());
+  return 0;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -86,6 +111,7 @@ int main(int argc, char** argv) {
   long long exportId = 0;
   std::string outDir;
   bool list = false;
+  bool fingerprint = false;
   bool printKeys = false;
   bool version = false;
   app.add_option("--config", configPath,
@@ -97,6 +123,8 @@ int main(int argc, char** argv) {
                  "report.json (and truth.csv for sim sessions), exit");
   app.add_option("--out", outDir, "output directory for --export");
   app.add_flag("--list", list, "list the stored sessions, exit");
+  app.add_flag("--fingerprint", fingerprint,
+               "print the SHA-256 fingerprint of the API's TLS certificate (armcap-hub's pin), exit");
   app.add_flag("--print-keys", printKeys,
                "print every configuration key (type, unit, range, default, SIGHUP) as a "
                "Markdown table, exit");
@@ -138,6 +166,7 @@ int main(int argc, char** argv) {
       return exportSession(config, exportId, outDir);
     }
     if (list) return listSessions(config);
+    if (fingerprint) return printFingerprint(config);
     Appliance appliance(config, configPath);
     return runApplianceWithApi(appliance, config);  // the REST API rides on its loop
   } catch (const ConfigError& e) {

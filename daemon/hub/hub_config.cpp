@@ -139,7 +139,7 @@ void readHubConfig(const toml::table& root, const std::string& file, HubConfig& 
       k.pinned = true;
     }
     if (k.url.rfind("https://", 0) == 0 && !k.pinned)
-      t.fail("fingerprint", "an https kiosk needs its certificate's SHA-256 fingerprint (armcapd "
+      t.fail("fingerprint", "an https kiosk needs its certificate's SHA-256 fingerprint (armcapd --fingerprint "
                             "prints it; openssl x509 -noout -fingerprint -sha256 -in CERT)");
     if (k.url.rfind("http://", 0) == 0 && k.pinned)
       t.fail("fingerprint", "a fingerprint pins a certificate: the url must be https://");

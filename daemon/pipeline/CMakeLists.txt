@@ -12,7 +12,7 @@ armcap_library(daemon_pipeline ROOT ${ARMCAP_DAEMON_INCLUDE}
     trajectory_pipeline.cpp  # ik: marker trajectories -> angles (resample, gaps, filter, IK)
     trajectory_report.cpp    # ik: report.json
     movement_metrics.cpp     # metrics.json: movements and their outcome measures
-  PUBLIC hal_core ${ARMCAP_CAMERA_BACKEND_LIBRARIES} algo_motion algo_model
+  PUBLIC hal_core ${ARMCAP_CAMERA_BACKEND_LIBRARIES} algo_motion algo_model daemon_system
   PRIVATE opencv_core opencv_aruco)
 target_compile_definitions(daemon_pipeline PRIVATE ${ARMCAP_CAMERA_BACKEND_DEFINITIONS})
 # ik: the trajectory stage joins the signal chain, the IK and the file formats.

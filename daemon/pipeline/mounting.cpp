@@ -10,11 +10,9 @@
 
 #include <cmath>
 #include <cstdio>
-#include <filesystem>
 #include <fstream>
 #include <sstream>
 #include <stdexcept>
-#include <unistd.h>
 
 namespace armcap::daemon {
 
@@ -64,26 +62,6 @@ std::string mountingJson(const Mounting& m) {
             {"capture", m.capture},
             {"camera", m.camera}};
   return j.dump(2) + "\n";
-}
-
-void writeFileAtomically(const std::string& path, const std::string& text, const std::string& what) {
-  const std::string temporary = path + ".tmp." + std::to_string(::getpid());
-  {
-    std::ofstream out(temporary, std::ios::trunc);
-    out << text;
-    out.flush();
-    if (!out) {
-      std::error_code ignored;
-      std::filesystem::remove(temporary, ignored);
-      throw std::runtime_error(path + ": cannot write the " + what);
-    }
-  }
-  std::error_code ec;
-  std::filesystem::rename(temporary, path, ec);
-  if (ec) {
-    std::filesystem::remove(temporary, ec);
-    throw std::runtime_error(path + ": cannot write the " + what);
-  }
 }
 
 void writeMountingFile(const std::string& path, const Mounting& mounting) {

@@ -384,6 +384,10 @@ const std::vector<Key>& keyTable() {
                      ARMCAP_FIELD(daemon.api.listen), checkListen));
     k.push_back(text("api", "token_file", kRestart, "\"\" = STATE_DIR/api.token, created 0600",
                      ARMCAP_FIELD(daemon.api.tokenFile)));
+    k.push_back(choice("api", "tls", {"files", "self-signed"}, kRestart,
+                       "files: HTTPS with tls_cert and tls_key (neither: HTTP); self-signed: "
+                       "HTTPS with STATE_DIR/tls-key.pem and tls-cert.pem, made at first start",
+                       ARMCAP_FIELD(daemon.api.tls)));
     k.push_back(text("api", "tls_cert", kRestart, "with tls_key: HTTPS (both or neither)",
                      ARMCAP_FIELD(daemon.api.tlsCert)));
     k.push_back(text("api", "tls_key", kRestart, "the TLS certificate's private key",
@@ -603,6 +607,9 @@ const TableCheck kTableChecks[] = {
        if (a.tlsCert.empty() != a.tlsKey.empty())
          reject(a.tlsCert.empty() ? "tls_cert" : "tls_key",
                 "tls_cert and tls_key must be set together");
+       if (a.tls == "self-signed" && !a.tlsCert.empty())
+         reject("tls", "\"self-signed\" makes its own key and certificate in STATE_DIR: leave "
+                       "tls_cert and tls_key empty (or use tls = \"files\" with them)");
      }},
     {"pipeline",
      [](const Settings& s, const Reject& reject) {

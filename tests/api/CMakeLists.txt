@@ -1,6 +1,6 @@
 # tests/api: armcapd's REST API and dashboard (issue 7).
 armcap_test(api_unit_test
-  SOURCES api_unit_test.cpp api_server_test.cpp api_recordings_test.cpp
+  SOURCES api_unit_test.cpp api_server_test.cpp api_recordings_test.cpp tls_certificate_test.cpp
   LIBS daemon_api PkgConfig::HTTPLIB
   LABELS unit)
 

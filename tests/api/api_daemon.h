@@ -66,11 +66,17 @@ class ApiDaemon {
   // Written into armcapd.toml by start().
   std::string listen = "127.0.0.1:0";
   std::string tlsCert, tlsKey;
+  bool tlsSelfSigned = false;  ///< [api] tls = "self-signed": armcapd makes STATE_DIR/tls-cert.pem
   std::string schedule = "immediate";
   bool keepRecording = false;  ///< [session] keep_recording: images in STATE_DIR/recordings
   std::string apiLimits;       ///< more [api] lines ("request_timeout_s = 2\n")
 
   fs::path dir() const { return dir_; }
+  bool https() const { return tlsSelfSigned || !tlsCert.empty(); }
+  /// The certificate the API serves (the client's trust anchor); "" over HTTP.
+  std::string certificate() const {
+    return tlsSelfSigned ? (stateDir() / "tls-cert.pem").string() : tlsCert;
+  }
   fs::path stateDir() const { return dir_ / "state"; }
   std::string log() const { return readText(dir_ / "armcapd.log"); }
   int port() const { return port_; }
@@ -91,6 +97,7 @@ class ApiDaemon {
       config << "[api]\nlisten = \"" << listen << "\"\n";
       if (!tlsCert.empty())
         config << "tls_cert = \"" << tlsCert << "\"\ntls_key = \"" << tlsKey << "\"\n";
+      if (tlsSelfSigned) config << "tls = \"self-signed\"\n";
       config << apiLimits;
       config << "[jobs]\nschedule = \"" << schedule << "\"\n";
       if (keepRecording) config << "[session]\nkeep_recording = true\n";
@@ -132,13 +139,13 @@ class ApiDaemon {
 
   /// A client with the right token (or none / another when given), keep-alive, no delay.
   std::unique_ptr<httplib::Client> client(const std::string& bearer = "*") const {
-    const std::string scheme = tlsCert.empty() ? "http://" : "https://";
+    const std::string scheme = https() ? "https://" : "http://";
     auto cli = std::make_unique<httplib::Client>(scheme + "127.0.0.1:" + std::to_string(port_));
     cli->set_tcp_nodelay(true);  // 26 ms per keep-alive request without it (measured)
     cli->set_connection_timeout(5);
     cli->set_read_timeout(20);
-    if (!tlsCert.empty()) {
-      cli->set_ca_cert_path(tlsCert.c_str());
+    if (https()) {
+      cli->set_ca_cert_path(certificate().c_str());
       cli->enable_server_certificate_verification(true);
     }
     const std::string token = bearer == "*" ? token_ : bearer;

@@ -238,6 +238,16 @@ TEST(Config, TlsFilesAreSetTogetherButNeedNotExistAtLoad) {
   EXPECT_EQ(c.api.tokenFile, "/nonexistent/folder/api.token");
 }
 
+// tls = "self-signed" makes its own files: naming others beside it is a contradiction.
+TEST(Config, SelfSignedTlsTakesNoFiles) {
+  EXPECT_EQ(parseConfig("[api]\ntls = \"self-signed\"\n", "armcapd.toml").api.tls, "self-signed");
+  EXPECT_EQ(DaemonConfig{}.api.tls, "files");
+  EXPECT_EQ(errorOf("[api]\ntls = \"self-signed\"\ntls_cert = \"/c.pem\"\ntls_key = \"/k.pem\"\n"),
+            "armcapd.toml:2: [api] tls: \"self-signed\" makes its own key and certificate in "
+            "STATE_DIR: leave tls_cert and tls_key empty (or use tls = \"files\" with them)");
+  EXPECT_NE(errorOf("[api]\ntls = \"yes\"\n"), "");
+}
+
 TEST(Config, MissingFileIsAnError) {
   try {
     armcap::daemon::loadConfig("/nonexistent/armcapd.toml");

@@ -219,7 +219,7 @@ TEST(HubConfig, KiosksAndSettingsParseAndEveryMistakeIsOneLineNamingTheKey) {
             "hub.toml: [hub] page_size: expected a value in [1, 1000], got 0");
   EXPECT_EQ(error("[hub]\ndatabase = \"x\"\n" + kiosk + "url = \"https://h:1\"\n"),
             "hub.toml: [kiosks 1] fingerprint: an https kiosk needs its certificate's SHA-256 "
-            "fingerprint (armcapd prints it; openssl x509 -noout -fingerprint -sha256 -in CERT)");
+            "fingerprint (armcapd --fingerprint prints it; openssl x509 -noout -fingerprint -sha256 -in CERT)");
   EXPECT_NE(error("[hub]\ndatabase = \"x\"\n" + kiosk + "url = \"https://h:1\"\nfingerprint = \"AB:CD\"\n")
                 .find("[kiosks 1] fingerprint: expected the certificate's SHA-256"),
             std::string::npos);

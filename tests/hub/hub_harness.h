@@ -35,7 +35,7 @@ class Kiosk {
   const std::string& name() const { return name_; }
   ApiDaemon& daemon() { return *daemon_; }
   std::string url() const {
-    return std::string(daemon_->tlsCert.empty() ? "http" : "https") + "://127.0.0.1:" +
+    return std::string(daemon_->https() ? "https" : "http") + "://127.0.0.1:" +
            std::to_string(daemon_->port());
   }
   std::string tokenFile() const { return (daemon_->stateDir() / "api.token").string(); }

@@ -453,3 +453,66 @@ TEST(HubSystem, HttpsKioskIsPulledOnlyWithItsPinnedCertificate) {
   ASSERT_EQ(hub.once(out, err), 0) << out << err;
   EXPECT_EQ(expectHubHoldsKiosk(db, k), 1u);
 }
+
+namespace {
+
+// A shell command's standard output, its last line break dropped.
+std::string commandOutput(const std::string& command) {
+  std::string out;
+  FILE* pipe = ::popen(command.c_str(), "r");
+  if (!pipe) return out;
+  char buffer[512];
+  while (std::fgets(buffer, sizeof buffer, pipe)) out += buffer;
+  ::pclose(pipe);
+  while (!out.empty() && (out.back() == '\n' || out.back() == '\r')) out.pop_back();
+  return out;
+}
+
+}  // namespace
+
+// [api] tls = "self-signed": armcapd makes its key and certificate at its first start and logs
+// the fingerprint; `armcapd --fingerprint` prints the same one, which is the SHA-256 of the
+// certificate openssl receives on the wire; the hub pulls the kiosk pinned to what armcapd
+// printed. After a restart the kiosk serves the same certificate and the same pin pulls on.
+TEST(HubSystem, SelfSignedKioskIsPulledWithTheFingerprintItPrints) {
+  ARMCAP_REQUIRE_TEST_POSTGRES(server);
+  const std::string db = freshDatabase(server, "hub_self_signed");
+  Kiosk k("selfsigned");
+  k.daemon().tlsSelfSigned = true;
+  ASSERT_TRUE(k.start()) << k.daemon().log();
+  const std::string fingerprintCommand = kArmcapdPath + " --config " +
+                                         (k.daemon().dir() / "armcapd.toml").string() +
+                                         " --fingerprint 2>&1";
+  const std::string printed = commandOutput(fingerprintCommand);
+  ASSERT_EQ(printed.rfind("SHA256:", 0), 0u) << printed;
+  ASSERT_EQ(printed.size(), 7u + 32 * 3 - 1) << printed;
+  const std::string certificate = k.daemon().certificate();
+  EXPECT_NE(k.daemon().log().find("api: TLS certificate " + certificate + " (made now), fingerprint " +
+                                  printed),
+            std::string::npos)
+      << k.daemon().log();
+  if (std::system("command -v openssl >/dev/null 2>&1") == 0) {
+    const std::string served = commandOutput(
+        "openssl s_client -connect 127.0.0.1:" + std::to_string(k.daemon().port()) +
+        " </dev/null 2>/dev/null | openssl x509 -noout -fingerprint -sha256");
+    EXPECT_EQ(served, "sha256 Fingerprint=" + printed.substr(7));
+  }
+  recordOnEach({&k}, 1.5);
+
+  HubProcess hub(db);
+  hub.extraKioskLines = "fingerprint = \"" + printed + "\"\n";
+  hub.writeConfig({&k});
+  std::string out, err;
+  ASSERT_EQ(hub.once(out, err), 0) << out << err;
+  EXPECT_EQ(expectHubHoldsKiosk(db, k), 1u);
+
+  k.stop();
+  ASSERT_TRUE(k.start()) << k.daemon().log();
+  EXPECT_NE(k.daemon().log().find("api: TLS certificate " + certificate + ", fingerprint " + printed),
+            std::string::npos)
+      << k.daemon().log();
+  EXPECT_EQ(commandOutput(fingerprintCommand), printed);
+  recordOnEach({&k}, 1.5);
+  ASSERT_EQ(hub.once(out, err), 0) << out << err;
+  EXPECT_EQ(expectHubHoldsKiosk(db, k), 2u);
+}

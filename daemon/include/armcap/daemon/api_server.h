@@ -74,6 +74,9 @@ struct ApiSettings {
   std::string token;      ///< non-empty: use this token instead of any file (tests)
   std::string tlsCert;    ///< PEM certificate; with tlsKey: HTTPS
   std::string tlsKey;     ///< PEM private key
+  /// HTTPS with the key and certificate made in stateDir (loadOrCreateSelfSignedTls, at
+  /// start); tlsCert and tlsKey empty.
+  bool tlsSelfSigned = false;
   int threads = 4;  ///< workers for whole requests (the API must not compete with capture)
   size_t maxBody_bytes = 64 * 1024;  ///< larger request bodies get 413 (chunked ones too)
   size_t maxHeaderBytes = 16 * 1024;  ///< request line and header fields together: else 431
@@ -107,7 +110,8 @@ class ApiServer {
   ApiServer(const ApiServer&) = delete;
   ApiServer& operator=(const ApiServer&) = delete;
 
-  /// Loads or creates the token, binds, writes STATE_DIR/api.port and starts serving.
+  /// Loads or creates the token (and with tlsSelfSigned the TLS key and certificate), binds,
+  /// writes STATE_DIR/api.port and starts serving; logs the certificate's fingerprint.
   /// Returns once the socket accepts connections. Throws ApiError.
   void start();
   /// Stops accepting, ends waits for the daemon (503) and joins the threads. Idempotent.

@@ -75,8 +75,8 @@ struct StorageConfig {
   int batchMaxSamples = 64;                  ///< ... or as soon as this many are queued
 };
 
-/// [api]: the REST API. Checked at load from the text alone: listen's form, and tls_cert and
-/// tls_key set together. Whether the address binds, a name resolves, and the TLS and token
+/// [api]: the REST API. Checked at load from the text alone: listen's form, tls_cert and
+/// tls_key set together, and neither with tls = "self-signed". Whether the address binds, a name resolves, and the TLS and token
 /// files can be read are conditions of the API's start (it retries), not config errors.
 struct ApiConfig {
   /// "ADDRESS:PORT", PORT 0-65535 (0 picks a free port). ADDRESS: an IPv4 literal
@@ -85,6 +85,10 @@ struct ApiConfig {
   /// hyphens, the last not all digits), resolved when the API starts.
   std::string listen = "127.0.0.1:8080";
   std::string tokenFile;  ///< "" = STATE_DIR/api.token
+  /// "files": HTTPS with tlsCert and tlsKey when both are set, HTTP when neither is;
+  /// "self-signed": HTTPS with the key and certificate armcapd makes in STATE_DIR at its
+  /// first start (tls_certificate.h; tlsCert and tlsKey stay empty).
+  std::string tls = "files";
   std::string tlsCert;    ///< both set: HTTPS; both empty: HTTP
   std::string tlsKey;
   int maxConnections = 128;           ///< open at once; one more gets 503

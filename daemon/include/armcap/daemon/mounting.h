@@ -7,6 +7,7 @@
 
 #include <armcap/algo/calibration.h>
 #include <armcap/algo/gravity.h>
+#include <armcap/daemon/state_file.h>  // writeFileAtomically, for the state folder's files
 #include <armcap/hal/frame.h>
 
 #include <array>
@@ -40,10 +41,6 @@ struct Mounting {
 std::string mountingJson(const Mounting& mounting);
 /// Writes the file atomically (writeFileAtomically). Throws std::runtime_error naming the path.
 void writeMountingFile(const std::string& path, const Mounting& mounting);
-/// Writes text to path through a temporary file renamed over it, so that a reader never
-/// sees half a file (the state folder's files). Throws std::runtime_error "<path>: cannot
-/// write the <what>".
-void writeFileAtomically(const std::string& path, const std::string& text, const std::string& what);
 /// Reads a mounting file. Throws std::runtime_error "<path>: <problem>" for a file that is
 /// missing, not JSON, or not a mounting file (its rotation must be orthonormal, det +1).
 Mounting readMountingFile(const std::string& path);
