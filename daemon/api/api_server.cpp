@@ -611,8 +611,16 @@ void ApiServer::Impl::installRoutes() {
         return sendError(res, 400, "bad parameter", "unknown parameter \"" + key + "\"");
       }
     }
-    const auto samples =
-        withStorage([&](Storage& s) { return api::sessionSamplesJson(s, id, afterFrame, limit); });
+    bool removed = false;
+    const auto samples = withStorage([&](Storage& s) {
+      const auto session = s.session(id);
+      removed = session && session->samplesRemoved;
+      return removed ? std::nullopt : api::sessionSamplesJson(s, id, afterFrame, limit);
+    });
+    if (removed)
+      return sendError(res, 410, "gone",
+                       "session " + std::to_string(id) + ": its samples were removed after the "
+                       "clinic hub confirmed it holds them ([storage] retention_days)");
     if (!samples) return sendError(res, 404, "not found", "no session " + std::to_string(id));
     res.setContent(*samples, kJson);
   });
@@ -668,6 +676,10 @@ void ApiServer::Impl::installRoutes() {
           });
           if (!found.first)
             return sendError(res, 404, "not found", "no session " + std::to_string(id));
+          if (!found.second && found.first->samplesRemoved)
+            return sendError(res, 410, "gone",
+                             "session " + std::to_string(id) + ": its files were removed after "
+                             "the clinic hub confirmed it holds the session ([storage] retention_days)");
           if (!found.second)
             return sendError(res, 404, "not found",
                              "session " + std::to_string(id) + " is " +
@@ -677,6 +689,37 @@ void ApiServer::Impl::installRoutes() {
                                                               std::to_string(id) + "-" + name +
                                                               "\"");
         });
+
+  // The clinic hub's word that it holds sessions (daemon/daemon.md "Retention").
+  route("POST", "/api/v1/sessions/acknowledge", [this](const Request& req, Response& res) {
+    const json body = json::parse(req.body, nullptr, false);
+    const char* expected = "expected {\"sessions\": [{\"uid\": \"UUID\", \"samples\": N}, ...]}";
+    if (body.is_discarded() || !body.is_object() || body.size() != 1 || !body.contains("sessions") ||
+        !body["sessions"].is_array() || body["sessions"].empty())
+      return sendError(res, 400, "bad request", expected);
+    std::vector<std::pair<std::string, int64_t>> held;
+    for (const json& entry : body["sessions"]) {
+      if (!entry.is_object() || entry.size() != 2 || !entry.contains("uid") || !entry["uid"].is_string() ||
+          !entry.contains("samples") || !entry["samples"].is_number_integer() ||
+          entry["samples"].get<int64_t>() < 0)
+        return sendError(res, 400, "bad request", expected);
+      held.emplace_back(entry["uid"].get<std::string>(), entry["samples"].get<int64_t>());
+    }
+    const double now = api::nowUnixSeconds();
+    json recorded = json::array(), refused = json::array();
+    withStorage([&](Storage& s) {
+      for (const auto& [uid, samples] : held) {
+        const HeldAcknowledgement outcome = s.acknowledgeHeld(uid, samples, now);
+        if (outcome == HeldAcknowledgement::Recorded)
+          recorded.push_back(uid);
+        else
+          refused.push_back({{"uid", uid}, {"reason", heldAcknowledgementText(outcome)}});
+      }
+      return 0;
+    });
+    if (!recorded.empty()) backend.sessionsAcknowledged();
+    res.setContent(json{{"acknowledged", recorded}, {"refused", refused}}.dump(), kJson);
+  });
 
   route("POST", R"(/api/v1/sessions/([0-9]+)/process)", [this](const Request& req, Response& res) {
     int64_t id = 0;

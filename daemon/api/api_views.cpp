@@ -86,7 +86,8 @@ json sessionMeta(const SessionInfo& s) {
             {"end_reason", endReasonName(s.endReason)},
             {"cut_short", s.cutShort},
             {"camera", s.camera},
-            {"change", s.changeNumber}};
+            {"change", s.changeNumber},
+            {"samples_removed", s.samplesRemoved}};
   if (!s.error.empty()) m["error"] = s.error;
   // Where its body_from_camera came from (null: recorded before the box kept it).
   const json mounting = json::parse(s.mounting, nullptr, false);

@@ -8,7 +8,7 @@ armcap_library(daemon_core ROOT ${ARMCAP_DAEMON_INCLUDE}
   PUBLIC daemon_storage daemon_system daemon_settings daemon_jobs daemon_pipeline hal_gpio hal_replay
   PRIVATE daemon_version)
 
-add_executable(armcapd main.cpp api_backend.cpp)
+add_executable(armcapd main.cpp api_backend.cpp session_retention.cpp)
 target_link_libraries(armcapd PRIVATE daemon_core daemon_api daemon_formats daemon_version CLI11::CLI11
                                       armcap_warnings)
 install(TARGETS armcapd RUNTIME DESTINATION sbin)

@@ -5,6 +5,8 @@
 #include <armcap/daemon/log.h>
 #include <armcap/daemon/storage.h>
 
+#include "session_retention.h"
+
 #include <chrono>
 #include <future>
 #include <memory>
@@ -25,10 +27,16 @@ CommandReply fromSessionReply(const SessionReply& r) {
 
 class ApplianceApiBackend : public ApiBackend {
  public:
-  ApplianceApiBackend(Appliance& appliance, std::string databasePath, std::string recordingsDir)
+  ApplianceApiBackend(Appliance& appliance, std::string databasePath, std::string recordingsDir,
+                      std::function<void()> onAcknowledged)
       : appliance_(appliance),
         databasePath_(std::move(databasePath)),
-        recordingsDir_(std::move(recordingsDir)) {}
+        recordingsDir_(std::move(recordingsDir)),
+        onAcknowledged_(std::move(onAcknowledged)) {}
+
+  void sessionsAcknowledged() override {
+    if (onAcknowledged_) onAcknowledged_();
+  }
 
   StatusSnapshot status() override { return appliance_.status(); }
 
@@ -162,15 +170,17 @@ class ApplianceApiBackend : public ApiBackend {
   Appliance& appliance_;
   std::string databasePath_;
   std::string recordingsDir_;
+  std::function<void()> onAcknowledged_;
   std::unique_ptr<Storage> loopStorage_;  // loop thread only
 };
 
 }  // namespace
 
 std::unique_ptr<ApiBackend> makeApplianceApiBackend(Appliance& appliance, std::string databasePath,
-                                                    std::string recordingsDir) {
+                                                    std::string recordingsDir,
+                                                    std::function<void()> onAcknowledged) {
   return std::make_unique<ApplianceApiBackend>(appliance, std::move(databasePath),
-                                               std::move(recordingsDir));
+                                               std::move(recordingsDir), std::move(onAcknowledged));
 }
 
 ApiSettings apiSettingsFrom(const DaemonConfig& config) {
@@ -228,14 +238,18 @@ class ApiStarter {
 }  // namespace
 
 int runApplianceWithApi(Appliance& appliance, const DaemonConfig& config) {
-  const std::unique_ptr<ApiBackend> backend =
-      makeApplianceApiBackend(appliance, config.databasePath(), config.recordingsPath());
+  SessionRetention retention(config.databasePath(), config.recordingsPath(),
+                             config.storage.retentionDays);
+  const std::unique_ptr<ApiBackend> backend = makeApplianceApiBackend(
+      appliance, config.databasePath(), config.recordingsPath(), [&retention] { retention.wake(); });
   ApiServer server(apiSettingsFrom(config), *backend);
+  retention.start();
   ApiStarter starter(appliance, server);
   appliance.post([&] { starter.attempt(); });
   appliance.onReload([&] { server.reloadToken(); });
   const int rc = appliance.run();  // no timer fires after it returns: starter is done
   server.stop();
+  retention.stop();
   return rc;
 }
 

@@ -237,6 +237,10 @@ void Appliance::requestProcess(int64_t sessionId, std::function<void(const Sessi
         answer.reason = "no session " + std::to_string(sessionId);
       } else if (session->state == SessionState::Recording) {
         answer.reason = "session is still recording";
+      } else if (session->samplesRemoved) {
+        answer.reason = "session " + std::to_string(sessionId) +
+                        ": its samples were removed after the clinic hub confirmed it holds them"
+                        " ([storage] retention_days): process it from the hub's copy";
       } else {
         impl_->storage->enqueueJob(sessionId);
         answer.accepted = true;

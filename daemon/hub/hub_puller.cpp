@@ -151,7 +151,9 @@ bool fetchSession(KioskClient& client, HubDatabase& database, const json& entry,
   out.info = sessionFrom(entry);
   const std::string base = "/api/v1/sessions/" + std::to_string(out.info.id);
   bool gone = false;
-  if (out.info.state != SessionState::Recording &&
+  // samples_removed: the kiosk removed them after a hub (this one, or one whose database this
+  // is not) confirmed it holds them; there is nothing to fetch, and what is stored stays.
+  if (out.info.state != SessionState::Recording && !entry.value("samples_removed", false) &&
       database.storedSampleCount(out.info.uid) != std::optional<int64_t>(out.info.sampleCount)) {
     // In pages of samplesPageSize, each from the frame after the previous page's last.
     out.samples.emplace();
@@ -185,6 +187,32 @@ bool fetchSession(KioskClient& client, HubDatabase& database, const json& entry,
   return true;
 }
 
+// Tells the kiosk the hub holds a session it has just committed, with all its samples, so
+// that the kiosk's retention may remove them there (daemon/daemon.md "Retention"). Sessions
+// still recording, or whose samples the hub does not hold, are not acknowledged. A refusal
+// or an error costs nothing but the acknowledgement: the next pull of the session sends it
+// again; false when it was not recorded.
+bool acknowledgeHeld(KioskClient& client, HubDatabase& database, const HubKiosk& kiosk,
+                     const SessionInfo& session, bool& warned) {
+  if (session.state == SessionState::Recording ||
+      database.storedSampleCount(session.uid) != std::optional<int64_t>(session.sampleCount))
+    return false;
+  const json body = {{"sessions", json::array({{{"uid", session.uid}, {"samples", session.sampleCount}}})}};
+  const KioskResponse res = client.post("/api/v1/sessions/acknowledge", body.dump());
+  const json answer = res.status == 200 ? json::parse(res.body, nullptr, false) : json();
+  if (answer.is_object() && answer.contains("acknowledged") && answer["acknowledged"].is_array() &&
+      answer["acknowledged"].size() == 1)
+    return true;
+  if (!warned) {  // once per pull: a kiosk without retention answers 404 to each
+    warned = true;
+    logWarning("hub: %s: the kiosk did not record that the hub holds session %s (%s); its "
+               "retention keeps the samples",
+               kiosk.name.c_str(), session.uid.c_str(),
+               res.status == 0 ? res.error.c_str() : ("HTTP " + std::to_string(res.status) + " " + res.body.substr(0, 200)).c_str());
+  }
+  return false;
+}
+
 }  // namespace
 
 PullOutcome pullKiosk(HubDatabase& database, const HubConfig& config, const HubKiosk& kiosk,
@@ -213,6 +241,7 @@ PullOutcome pullKiosk(HubDatabase& database, const HubConfig& config, const HubK
   try {
     KioskClient client(kiosk, config.requestTimeout_s);
     std::string databaseId = state.databaseId;
+    bool acknowledgementWarned = false;
     for (bool more = true; more && !outcome.stopped;) {
       const json page = getJson(client, "/api/v1/sessions?changed_after=" +
                                             std::to_string(outcome.cursorAfter) +
@@ -250,10 +279,13 @@ PullOutcome pullKiosk(HubDatabase& database, const HubConfig& config, const HubK
         database.storeSession(kiosk.name, pullId, session);
         ++outcome.sessionsStored;
         outcome.cursorAfter = std::max(outcome.cursorAfter, session.info.changeNumber);
-        logInfo("hub: %s: stored session %s (kiosk id %lld, %s, change %lld)", kiosk.name.c_str(),
+        const bool acknowledged =
+            acknowledgeHeld(client, database, kiosk, session.info, acknowledgementWarned);
+        logInfo("hub: %s: stored session %s (kiosk id %lld, %s, change %lld%s)", kiosk.name.c_str(),
                 session.info.uid.c_str(), static_cast<long long>(session.info.id),
                 sessionStateName(session.info.state),
-                static_cast<long long>(session.info.changeNumber));
+                static_cast<long long>(session.info.changeNumber),
+                acknowledged ? ", acknowledged" : "");
       }
       if (sessions.empty()) more = false;
     }

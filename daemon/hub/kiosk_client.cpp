@@ -71,6 +71,7 @@ struct KioskClient::Impl {
       SSL_CTX_set_verify(context, SSL_VERIFY_PEER, verifyPinned);
     }
   }
+  KioskResponse answer(const httplib::Result& result) const;
 };
 
 KioskClient::KioskClient(const HubKiosk& kiosk, double timeout_s)
@@ -79,14 +80,21 @@ KioskClient::KioskClient(const HubKiosk& kiosk, double timeout_s)
 KioskClient::~KioskClient() = default;
 
 KioskResponse KioskClient::get(const std::string& path) {
+  return impl_->answer(impl_->client.Get(path.c_str()));
+}
+
+KioskResponse KioskClient::post(const std::string& path, const std::string& jsonBody) {
+  return impl_->answer(impl_->client.Post(path.c_str(), jsonBody, "application/json"));
+}
+
+KioskResponse KioskClient::Impl::answer(const httplib::Result& result) const {
   KioskResponse out;
-  const httplib::Result result = impl_->client.Get(path.c_str());
   if (!result) {
     out.error = httplib::to_string(result.error());
-    if (impl_->kiosk.pinned && (result.error() == httplib::Error::SSLConnection ||
-                                result.error() == httplib::Error::SSLServerVerification))
+    if (kiosk.pinned && (result.error() == httplib::Error::SSLConnection ||
+                         result.error() == httplib::Error::SSLServerVerification))
       out.error += " (is the kiosk's certificate the pinned " +
-                   fingerprintText(impl_->kiosk.fingerprint) + "?)";
+                   fingerprintText(kiosk.fingerprint) + "?)";
     return out;
   }
   out.status = result->status;

@@ -1,4 +1,4 @@
-// Internal to armcap-hub: GET requests to one kiosk's REST API with its bearer token, over
+// Internal to armcap-hub: requests to one kiosk's REST API with its bearer token, over
 // HTTP or over HTTPS with the kiosk's certificate pinned by its SHA-256 fingerprint.
 #pragma once
 
@@ -26,6 +26,8 @@ class KioskClient {
   KioskClient& operator=(const KioskClient&) = delete;
 
   KioskResponse get(const std::string& path);
+  /// POST with a JSON body.
+  KioskResponse post(const std::string& path, const std::string& jsonBody);
 
  private:
   struct Impl;

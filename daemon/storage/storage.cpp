@@ -448,7 +448,11 @@ namespace {
 constexpr const char* kSessionColumns =
     "SELECT id, coalesce(subject_id, 0), state, started_at, started_unix, duration_s,"
     " end_reason, cut_short, camera, recording_path, error, body_from_camera,"
-    " (SELECT count(*) FROM samples WHERE session_id = sessions.id), uid, mounting, change_number"
+    " coalesce((SELECT sample_count FROM hub_holds WHERE session_id = sessions.id"
+    "           AND samples_removed_at IS NOT NULL),"
+    "          (SELECT count(*) FROM samples WHERE session_id = sessions.id)),"
+    " uid, mounting, change_number,"
+    " EXISTS(SELECT 1 FROM hub_holds WHERE session_id = sessions.id AND samples_removed_at IS NOT NULL)"
     " FROM sessions ";
 
 SessionInfo readSession(sqlite3_stmt* stmt) {
@@ -481,9 +485,92 @@ SessionInfo readSession(sqlite3_stmt* stmt) {
   s.uid = columnText(stmt, 13);
   s.mounting = columnText(stmt, 14);
   s.changeNumber = sqlite3_column_int64(stmt, 15);
+  s.samplesRemoved = sqlite3_column_int(stmt, 16) != 0;
   return s;
 }
+
+// The sessions retention may strip (sessionsHeldByHub), as a condition on `sessions`.
+constexpr const char* kHeldByHub =
+    " state = 'done' AND started_unix < ? AND EXISTS(SELECT 1 FROM hub_holds h"
+    "   WHERE h.session_id = sessions.id AND h.samples_removed_at IS NULL"
+    "   AND h.sample_count = (SELECT count(*) FROM samples WHERE session_id = sessions.id))";
 }  // namespace
+
+const char* heldAcknowledgementText(HeldAcknowledgement outcome) {
+  switch (outcome) {
+    case HeldAcknowledgement::Recorded:
+      return "recorded";
+    case HeldAcknowledgement::NoSuchSession:
+      return "no session has this uid";
+    case HeldAcknowledgement::StillRecording:
+      return "the session is still recording";
+    case HeldAcknowledgement::SampleCountDiffers:
+      return "the kiosk has another number of samples";
+  }
+  return "?";
+}
+
+HeldAcknowledgement Storage::acknowledgeHeld(const std::string& uid, int64_t samplesHeld,
+                                             double nowUnix_s) {
+  HeldAcknowledgement outcome = HeldAcknowledgement::Recorded;
+  impl_->transaction(
+      [&] {
+        static const std::string sql = std::string(kSessionColumns) + "WHERE uid = ?";
+        sqlite3_stmt* find = impl_->prepare(sql.c_str());
+        bindText(find, 1, uid);
+        const auto session = impl_->firstRow(find, "read session", readSession);
+        if (!session) {
+          outcome = HeldAcknowledgement::NoSuchSession;
+        } else if (session->state == SessionState::Recording) {
+          outcome = HeldAcknowledgement::StillRecording;
+        } else if (session->sampleCount != samplesHeld) {
+          outcome = HeldAcknowledgement::SampleCountDiffers;
+        } else {
+          sqlite3_stmt* stmt = impl_->prepare(
+              "INSERT INTO hub_holds(session_id, sample_count, acknowledged_at) VALUES(?,?,?)"
+              " ON CONFLICT(session_id) DO UPDATE SET acknowledged_at = excluded.acknowledged_at");
+          sqlite3_bind_int64(stmt, 1, session->id);
+          sqlite3_bind_int64(stmt, 2, samplesHeld);
+          bindText(stmt, 3, isoUtc(nowUnix_s));
+          impl_->run(stmt, "record the hub's acknowledgement");
+        }
+      },
+      "record the hub's acknowledgement");
+  return outcome;
+}
+
+std::vector<SessionInfo> Storage::sessionsHeldByHub(double startedBeforeUnix_s) {
+  static const std::string sql =
+      std::string(kSessionColumns) + "WHERE" + kHeldByHub + " ORDER BY started_unix";
+  sqlite3_stmt* stmt = impl_->prepare(sql.c_str());
+  sqlite3_bind_double(stmt, 1, startedBeforeUnix_s);
+  return impl_->allRows(stmt, "list sessions the hub holds", readSession);
+}
+
+bool Storage::removeHeldSamples(int64_t id, double startedBeforeUnix_s, double nowUnix_s) {
+  bool removed = false;
+  impl_->transaction(
+      [&] {
+        static const std::string sql =
+            std::string("SELECT count(*) FROM sessions WHERE id = ? AND") + kHeldByHub;
+        sqlite3_stmt* check = impl_->prepareWith(sql.c_str(), id);
+        sqlite3_bind_double(check, 2, startedBeforeUnix_s);
+        if (impl_->firstRow(check, "check retention", columnInt64).value_or(0) == 0) return;
+        // report.json and metrics.json stay: the session's views are built from them.
+        for (const char* remove : {"DELETE FROM samples WHERE session_id = ?",
+                                   "DELETE FROM result_files WHERE session_id = ? AND name IN"
+                                   " ('angles.csv', 'angles.mot', 'markers.trc')"})
+          impl_->run(impl_->prepareWith(remove, id), "remove samples the hub holds");
+        sqlite3_stmt* mark =
+            impl_->prepare("UPDATE hub_holds SET samples_removed_at = ? WHERE session_id = ?");
+        bindText(mark, 1, isoUtc(nowUnix_s));
+        sqlite3_bind_int64(mark, 2, id);
+        impl_->run(mark, "remove samples the hub holds");
+        removed = true;
+      },
+      "remove samples the hub holds");
+  return removed;
+}
 
 std::optional<SessionInfo> Storage::session(int64_t id) {
   static const std::string sql = std::string(kSessionColumns) + "WHERE id = ?";

@@ -292,6 +292,18 @@ INSERT INTO settings(key, value) VALUES('database_id', lower(
     '-' || substr('89ab', 1 + abs(random() % 4), 1) || substr(hex(randomblob(2)), 2) || '-' ||
     hex(randomblob(6))));
 )sql",
+    // 8 -> 9: what the clinic hub confirmed it holds of each session (POST
+    // /api/v1/sessions/acknowledge): the samples it holds, when, and when retention removed
+    // the kiosk's samples and files of it. A table of its own, not columns of sessions: an
+    // UPDATE of a session raises its change number, and neither the acknowledgement nor the
+    // removal is a change a puller has to fetch again.
+    R"sql(
+CREATE TABLE hub_holds(
+  session_id INTEGER PRIMARY KEY REFERENCES sessions(id) ON DELETE CASCADE,
+  sample_count INTEGER NOT NULL,
+  acknowledged_at TEXT NOT NULL,
+  samples_removed_at TEXT);
+)sql",
 };
 const int kSchemaVersion = sizeof kMigrations / sizeof kMigrations[0];
 

@@ -377,6 +377,10 @@ const std::vector<Key>& keyTable() {
     k.push_back(integer("storage", "batch_max_samples", "", 1, 100000, kLive,
                         "... or as soon as this many are waiting",
                         ARMCAP_FIELD(daemon.storage.batchMaxSamples)));
+    k.push_back(number("storage", "retention_days", "d", 0, 36500, kRestart,
+                       "a done session's samples and files go once it is older and the hub holds "
+                       "them (POST /api/v1/sessions/acknowledge); 0 = never",
+                       ARMCAP_FIELD(daemon.storage.retentionDays)));
 
     // [api]: the REST API's socket and limits, set up at start-up.
     k.push_back(text("api", "listen", kRestart,

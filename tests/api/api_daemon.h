@@ -70,6 +70,7 @@ class ApiDaemon {
   std::string schedule = "immediate";
   bool keepRecording = false;  ///< [session] keep_recording: images in STATE_DIR/recordings
   std::string apiLimits;       ///< more [api] lines ("request_timeout_s = 2\n")
+  std::string storageLines;    ///< more [storage] lines ("retention_days = 30\n")
 
   fs::path dir() const { return dir_; }
   bool https() const { return tlsSelfSigned || !tlsCert.empty(); }
@@ -93,7 +94,7 @@ class ApiDaemon {
       config << "[camera]\nbackend = \"sim\"\nseed = 3\n";
       config << "[gpio]\nbackend = \"sim\"\ncontrol = \"" << (dir_ / "button.fifo").string()
              << "\"\n";
-      config << "[storage]\nstate_dir = \"" << stateDir().string() << "\"\n";
+      config << "[storage]\nstate_dir = \"" << stateDir().string() << "\"\n" << storageLines;
       config << "[api]\nlisten = \"" << listen << "\"\n";
       if (!tlsCert.empty())
         config << "tls_cert = \"" << tlsCert << "\"\ntls_key = \"" << tlsKey << "\"\n";

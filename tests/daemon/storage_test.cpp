@@ -615,3 +615,112 @@ TEST_F(StorageTest, ChangeNumbersRiseWithEveryChangeAndAreNeverReused) {
   reopened.setSessionState(b, SessionState::Failed, "x");
   EXPECT_EQ(reopened.session(b)->changeNumber, largest + 2);
 }
+
+namespace {
+
+// A done session started at startedUnix_s with `samples` samples and a stored result.
+int64_t doneSession(Storage& storage, double startedUnix_s, int samples) {
+  const int64_t id = storage.createSession(0, "sim", startedUnix_s);
+  std::vector<SampleRow> rows;
+  for (int f = 0; f < samples; ++f) rows.push_back(makeSample(f));
+  storage.insertSamples(id, rows);
+  storage.finishSession(id, EndReason::Button, false);
+  SessionResult result;
+  result.angles = {AngleRow{0.0, {1, 2, 3, 4}}, AngleRow{1.0 / 30, {1.5, 2, 3, 4}}};
+  result.summary = {{"shoulder_flexion", 1, 1.5, 0.5, 12.0}};
+  result.reportJson = "{\"ok\": true}";
+  result.metrics = SessionMetricsRow{"ok", 1.0, 1, 1, {{"duration_s", 1.25, kMissing, 1}}, {}};
+  result.files = {{"angles.csv", "time_s,...\n"}, {"markers.trc", "PathFileType\t4\n"},
+                  {"report.json", "{\"ok\": true}"}, {"metrics.json", "{}"}};
+  storage.storeResult(id, result);
+  storage.setSessionState(id, SessionState::Done);
+  return id;
+}
+
+}  // namespace
+
+// The hub's acknowledgement is recorded only for a finished session with exactly the samples
+// the hub says it holds, and changes no change number.
+TEST_F(StorageTest, HubAcknowledgementNeedsTheSessionsSampleCountAndIsNoChange) {
+  Storage storage(db());
+  const double now = 1.8e9;
+  const int64_t done = doneSession(storage, now - 86400, 5);
+  const int64_t recording = storage.createSession(0, "sim", now);
+  storage.insertSamples(recording, {makeSample(0)});
+  const SessionInfo before = *storage.session(done);
+  const int64_t recordingChange = storage.session(recording)->changeNumber;
+
+  EXPECT_EQ(storage.acknowledgeHeld(before.uid, 4, now), HeldAcknowledgement::SampleCountDiffers);
+  EXPECT_EQ(storage.acknowledgeHeld(storage.session(recording)->uid, 1, now),
+            HeldAcknowledgement::StillRecording);
+  EXPECT_EQ(storage.acknowledgeHeld("00000000-0000-4000-8000-000000000000", 5, now),
+            HeldAcknowledgement::NoSuchSession);
+  EXPECT_TRUE(storage.sessionsHeldByHub(now).empty());
+  EXPECT_EQ(storage.acknowledgeHeld(before.uid, 5, now), HeldAcknowledgement::Recorded);
+  EXPECT_EQ(storage.acknowledgeHeld(before.uid, 5, now + 10), HeldAcknowledgement::Recorded);  // again
+  EXPECT_EQ(rowCount(db(), "hub_holds"), 1);
+  EXPECT_EQ(storage.session(done)->changeNumber, before.changeNumber);
+  EXPECT_EQ(storage.session(recording)->changeNumber, recordingChange);
+  EXPECT_TRUE(storage.sessionsChangedAfter(std::max(before.changeNumber, recordingChange), 10).empty());
+}
+
+// Acknowledged and old: samples and result files go, the session, its angles, summary,
+// report and metrics stay with the same change number and sample count. Acknowledged but
+// young, old but not acknowledged, or not done: all kept.
+TEST_F(StorageTest, RetentionRemovesOnlyOldSessionsTheHubHolds) {
+  Storage storage(db());
+  const double now = 1.8e9;
+  const double cutoff = now - 30 * 86400.0;  // retention_days = 30
+  const int64_t oldHeld = doneSession(storage, cutoff - 1, 6);
+  const int64_t youngHeld = doneSession(storage, cutoff + 1, 4);
+  const int64_t oldNotHeld = doneSession(storage, cutoff - 100, 3);
+  const int64_t oldQueued = doneSession(storage, cutoff - 200, 2);
+  for (int64_t id : {oldHeld, youngHeld, oldQueued})
+    ASSERT_EQ(storage.acknowledgeHeld(storage.session(id)->uid, storage.sampleCount(id), now),
+              HeldAcknowledgement::Recorded);
+  storage.enqueueJob(oldQueued);  // processed again: its samples are needed
+  storage.setSessionState(oldQueued, SessionState::Queued);
+
+  const std::vector<SessionInfo> due = storage.sessionsHeldByHub(cutoff);
+  ASSERT_EQ(due.size(), 1u);
+  EXPECT_EQ(due[0].id, oldHeld);
+  const SessionInfo before = *storage.session(oldHeld);
+  EXPECT_FALSE(before.samplesRemoved);
+  EXPECT_FALSE(storage.removeHeldSamples(youngHeld, cutoff, now));
+  EXPECT_FALSE(storage.removeHeldSamples(oldNotHeld, cutoff, now));
+  EXPECT_FALSE(storage.removeHeldSamples(oldQueued, cutoff, now));
+  ASSERT_TRUE(storage.removeHeldSamples(oldHeld, cutoff, now));
+  EXPECT_FALSE(storage.removeHeldSamples(oldHeld, cutoff, now));  // once
+
+  const SessionInfo after = *storage.session(oldHeld);
+  EXPECT_TRUE(after.samplesRemoved);
+  EXPECT_EQ(after.sampleCount, 6);  // still the samples captured
+  EXPECT_EQ(after.changeNumber, before.changeNumber);
+  EXPECT_EQ(after.state, SessionState::Done);
+  EXPECT_TRUE(storage.samples(oldHeld).empty());
+  EXPECT_FALSE(storage.resultFile(oldHeld, "angles.csv"));
+  EXPECT_FALSE(storage.resultFile(oldHeld, "markers.trc"));
+  EXPECT_EQ(storage.resultFile(oldHeld, "report.json").value_or(""), "{\"ok\": true}");
+  EXPECT_EQ(storage.resultFile(oldHeld, "metrics.json").value_or(""), "{}");
+  EXPECT_EQ(storage.angles(oldHeld).size(), 2u);
+  EXPECT_EQ(storage.jointSummary(oldHeld).size(), 1u);
+  ASSERT_TRUE(storage.sessionMetrics(oldHeld));
+  EXPECT_DOUBLE_EQ(storage.sessionMetrics(oldHeld)->measures.at(0).median, 1.25);
+  EXPECT_TRUE(storage.sessionsHeldByHub(cutoff).empty());
+  // A puller sees no change; a repeated acknowledgement of the count it holds is fine.
+  for (const SessionInfo& changed : storage.sessionsChangedAfter(before.changeNumber, 10))
+    EXPECT_NE(changed.id, oldHeld);
+  EXPECT_EQ(storage.acknowledgeHeld(after.uid, 6, now), HeldAcknowledgement::Recorded);
+  EXPECT_TRUE(storage.session(oldHeld)->samplesRemoved);
+
+  for (int64_t id : {youngHeld, oldNotHeld, oldQueued}) {
+    EXPECT_FALSE(storage.session(id)->samplesRemoved) << id;
+    EXPECT_EQ(static_cast<int64_t>(storage.samples(id).size()), storage.session(id)->sampleCount) << id;
+    EXPECT_TRUE(storage.resultFile(id, "angles.csv")) << id;
+  }
+  // The young one's time comes: then it goes too.
+  EXPECT_TRUE(storage.removeHeldSamples(youngHeld, cutoff + 2, now));
+  // Deleting a session takes its acknowledgement with it.
+  storage.deleteSession(oldHeld);
+  EXPECT_EQ(rowCount(db(), "hub_holds"), 2);
+}

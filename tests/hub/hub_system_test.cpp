@@ -12,6 +12,7 @@
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <map>
 #include <set>
 
 using namespace armcap::test;
@@ -515,4 +516,144 @@ TEST(HubSystem, SelfSignedKioskIsPulledWithTheFingerprintItPrints) {
   recordOnEach({&k}, 1.5);
   ASSERT_EQ(hub.once(out, err), 0) << out << err;
   EXPECT_EQ(expectHubHoldsKiosk(db, k), 2u);
+}
+
+namespace {
+
+// Waits until the kiosk's log holds `part` at least `count` times; false after timeout_s.
+bool waitForKioskLog(Kiosk& k, const std::string& part, int count, double timeout_s = 60) {
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::duration<double>(timeout_s);
+  for (;;) {
+    const std::string log = k.daemon().log();
+    int seen = 0;
+    for (size_t at = log.find(part); at != std::string::npos; at = log.find(part, at + 1)) ++seen;
+    if (seen >= count) return true;
+    if (std::chrono::steady_clock::now() > deadline) return false;
+    sleepFor(0.05);
+  }
+}
+
+// What the hub holds of a session, as one line: its samples' and angles' counts and exact
+// sums (PostgreSQL prints doubles with their shortest exact digits), and the md5 of its
+// report and measures.
+std::string hubDigest(const std::string& db, const std::string& uid) {
+  const std::string where = " WHERE session_uid = " + quotedSql(uid);
+  return queryValue(db, "SELECT count(*) || ' ' || coalesce(sum(frame), 0) || ' ' ||"
+                        " coalesce(sum(device_time_s), 0) || ' ' || coalesce(sum(hand_z_m), 0) ||"
+                        " ' ' || coalesce(sum(shoulder_u_px), 0) FROM samples" + where) +
+         " | " + queryValue(db, "SELECT count(*) || ' ' || coalesce(sum(elbow_flexion_deg), 0) FROM angles" + where) +
+         " | " + queryValue(db, "SELECT md5(coalesce(report::text, '')) FROM sessions WHERE uid = " + quotedSql(uid)) +
+         " | " + queryValue(db, "SELECT md5(coalesce(string_agg(measure || '=' || coalesce(median::text, 'null'), ','"
+                                " ORDER BY measure), '')) FROM session_measures" + where);
+}
+
+}  // namespace
+
+// Retention with the hub: the hub acknowledges each session it has committed; the kiosk keeps
+// what is acknowledged but young ([storage] retention_days = 1) and what is old but not
+// acknowledged, and removes the samples and files of what is both (restarted with
+// retention_days of 0.086 s), keeping the session, its angles and measures and its change
+// number. The hub's later pulls store nothing again and lose nothing, also from cursor 0.
+TEST(HubSystem, KioskRemovesOnlyOldSessionsTheHubAcknowledged) {
+  ARMCAP_REQUIRE_TEST_POSTGRES(server);
+  const std::string db = freshDatabase(server, "hub_retention");
+  Kiosk k("retention");
+  k.daemon().storageLines = "retention_days = 1\n";
+  ASSERT_TRUE(k.start()) << k.daemon().log();
+  recordOneAfterAnother(k, 2);
+
+  HubProcess hub(db);
+  hub.writeConfig({&k});
+  std::string out, err;
+  ASSERT_EQ(hub.once(out, err), 0) << out << err;
+  EXPECT_NE(out.find("kiosk retention: ok, 2 sessions stored"), std::string::npos) << out;
+  EXPECT_EQ(expectHubHoldsKiosk(db, k), 2u);
+  // Acknowledged, younger than a day: kept.
+  ASSERT_TRUE(waitForKioskLog(k, "retention: 0 sessions removed; 2 the hub holds are younger than 1 days", 1))
+      << k.daemon().log();
+  std::vector<SessionInfo> before;
+  {
+    Storage kiosk(k.databasePath());
+    before = kiosk.sessions(0, 100);
+    ASSERT_EQ(before.size(), 2u);
+    for (const SessionInfo& s : before) {
+      EXPECT_FALSE(s.samplesRemoved);
+      EXPECT_EQ(static_cast<int64_t>(kiosk.samples(s.id).size()), s.sampleCount);
+      EXPECT_GT(s.sampleCount, 20);
+    }
+  }
+  std::map<std::string, std::string> digests;
+  for (const SessionInfo& s : before) digests[s.uid] = hubDigest(db, s.uid);
+
+  // Older than 0.086 s: both go at the next start.
+  k.stop();
+  k.daemon().storageLines = "retention_days = 0.000001\n";
+  ASSERT_TRUE(k.start()) << k.daemon().log();
+  ASSERT_TRUE(waitForKioskLog(k, "retention: 2 sessions removed", 1)) << k.daemon().log();
+  {
+    Storage kiosk(k.databasePath());
+    for (const SessionInfo& was : before) {
+      const SessionInfo now = *kiosk.session(was.id);
+      EXPECT_TRUE(now.samplesRemoved);
+      EXPECT_EQ(now.sampleCount, was.sampleCount);
+      EXPECT_EQ(now.changeNumber, was.changeNumber);
+      EXPECT_EQ(now.state, armcap::daemon::SessionState::Done);
+      EXPECT_TRUE(kiosk.samples(was.id).empty());
+      EXPECT_FALSE(kiosk.resultFile(was.id, "markers.trc"));
+      EXPECT_GT(kiosk.angles(was.id).size(), 20u);
+      EXPECT_FALSE(kiosk.jointSummary(was.id).empty());
+    }
+  }
+  const auto cli = k.daemon().client();
+  const std::string first = std::to_string(before.back().id);
+  auto res = cli->Get("/api/v1/sessions/" + first + "/samples");
+  ASSERT_TRUE(res);
+  EXPECT_EQ(res->status, 410) << res->body;
+  res = cli->Get("/api/v1/sessions/" + first + "/markers.trc");
+  ASSERT_TRUE(res);
+  EXPECT_EQ(res->status, 410) << res->body;
+  res = cli->Post("/api/v1/sessions/" + first + "/process", "", "application/json");
+  ASSERT_TRUE(res);
+  EXPECT_EQ(res->status, 409) << res->body;
+  res = cli->Get("/api/v1/sessions/" + first);
+  ASSERT_TRUE(res);
+  EXPECT_EQ(res->status, 200);
+
+  // A third session, old at once but not acknowledged: a pass (asked for by a repeated
+  // acknowledgement of the first) keeps it.
+  recordOneAfterAnother(k, 1);
+  const nlohmann::json again = {{"sessions", {{{"uid", before.back().uid}, {"samples", before.back().sampleCount}}}}};
+  res = cli->Post("/api/v1/sessions/acknowledge", again.dump(), "application/json");
+  ASSERT_TRUE(res);
+  ASSERT_EQ(res->status, 200) << res->body;
+  EXPECT_EQ(nlohmann::json::parse(res->body)["acknowledged"].size(), 1u) << res->body;
+  ASSERT_TRUE(waitForKioskLog(k, "retention: 0 sessions removed; 0 the hub holds", 1)) << k.daemon().log();
+  std::string third;
+  {
+    Storage kiosk(k.databasePath());
+    const std::vector<SessionInfo> all = kiosk.sessions(0, 100);
+    ASSERT_EQ(all.size(), 3u);
+    third = all.front().uid;
+    EXPECT_FALSE(all.front().samplesRemoved);
+    EXPECT_EQ(static_cast<int64_t>(kiosk.samples(all.front().id).size()), all.front().sampleCount);
+  }
+
+  // The hub pulls only the new one, acknowledges it, and the kiosk then removes its samples.
+  ASSERT_EQ(hub.once(out, err), 0) << out << err;
+  EXPECT_NE(out.find("kiosk retention: ok, 1 sessions stored"), std::string::npos) << out;
+  digests[third] = hubDigest(db, third);
+  EXPECT_NE(digests[third].rfind("0 ", 0), 0u) << digests[third];  // samples held
+  EXPECT_EQ(digests[third].find("| 0 "), std::string::npos) << digests[third];  // angles held
+  ASSERT_TRUE(waitForKioskLog(k, "retention: 1 sessions removed", 1)) << k.daemon().log();
+  for (const auto& [uid, digest] : digests) EXPECT_EQ(hubDigest(db, uid), digest) << uid;
+
+  // Later pulls: nothing to store; from cursor 0 every session is listed and stored again,
+  // and the hub's samples stay as they were.
+  ASSERT_EQ(hub.once(out, err), 0) << out << err;
+  EXPECT_NE(out.find("kiosk retention: ok, 0 sessions stored"), std::string::npos) << out;
+  queryValue(db, "UPDATE kiosks SET cursor = 0 WHERE name = 'retention'");
+  ASSERT_EQ(hub.once(out, err), 0) << out << err;
+  EXPECT_NE(out.find("kiosk retention: ok, 3 sessions stored"), std::string::npos) << out;
+  EXPECT_EQ(queryValue(db, "SELECT count(*) FROM sessions"), "3");
+  for (const auto& [uid, digest] : digests) EXPECT_EQ(hubDigest(db, uid), digest) << uid;
 }

@@ -5,6 +5,7 @@
 #include <armcap/daemon/appliance.h>
 #include <armcap/daemon/config.h>
 
+#include <functional>
 #include <memory>
 #include <string>
 
@@ -16,13 +17,17 @@ namespace armcap::daemon {
 /// the appliance's snapshot.
 /// databasePath: the loop-thread connection delete uses, opened on first use. recordingsDir
 /// (DaemonConfig::recordingsPath()): delete removes a session's kept images only inside it.
+/// onAcknowledged (may be empty): called on the HTTP worker after the clinic hub's
+/// acknowledgement was stored (retention looks then).
 std::unique_ptr<ApiBackend> makeApplianceApiBackend(Appliance& appliance, std::string databasePath,
-                                                    std::string recordingsDir);
+                                                    std::string recordingsDir,
+                                                    std::function<void()> onAcknowledged = {});
 
 /// [api] of the configuration as server settings.
 ApiSettings apiSettingsFrom(const DaemonConfig& config);
 
-/// Runs the appliance with its REST API. Init in order: the server starts as the first
+/// Runs the appliance with its REST API and retention ([storage] retention_days, on its own
+/// thread from the start). Init in order: the server starts as the first
 /// command of the event loop, so after storage and the loop exist, with the loop thread's
 /// signal mask (SIGTERM reaches only the signalfd) and before READY=1 (which follows the
 /// camera's first word, posted later). Tear down in reverse: the server stops after the

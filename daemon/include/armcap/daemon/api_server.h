@@ -58,6 +58,8 @@ class ApiBackend {
   /// Delete a session and all derived data (its kept images too); Conflict while it records
   /// or is processed; Failed when some of it could not be removed (the session is kept).
   virtual void deleteSession(int64_t sessionId, CommandReplyFn reply) = 0;
+  /// The clinic hub confirmed it holds sessions (stored already): retention may look now.
+  virtual void sessionsAcknowledged() {}
   /// Start a calibration of the camera's mounting (as a long press of the button); Conflict
   /// while recording, processing or calibrating.
   virtual void startCalibration(CommandReplyFn reply) = 0;

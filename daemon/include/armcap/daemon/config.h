@@ -73,6 +73,9 @@ struct StorageConfig {
   std::string stateDir = "/var/lib/armcap";  ///< armcap.db, api.token, recordings/
   double batchInterval_s = 0.5;              ///< commit queued samples at least this often (<= 1)
   int batchMaxSamples = 64;                  ///< ... or as soon as this many are queued
+  /// A done session's samples and files are removed once it is older than this many days
+  /// (fractions allowed) and the clinic hub has confirmed it holds them; 0 = never.
+  double retentionDays = 0;
 };
 
 /// [api]: the REST API. Checked at load from the text alone: listen's form, tls_cert and

@@ -110,7 +110,19 @@ struct SessionInfo {
   /// Raised by every change to the session or its result; never lowered or reused on this
   /// box (the change feed of sessionsChangedAfter()).
   int64_t changeNumber = 0;
+  /// Retention removed its samples and files once the clinic hub confirmed it holds them
+  /// (removeHeldSamples); sampleCount still counts the samples captured.
+  bool samplesRemoved = false;
 };
+
+/// What acknowledgeHeld() made of the hub's word.
+enum class HeldAcknowledgement {
+  Recorded,            ///< kept: retention may remove the samples once the session is old
+  NoSuchSession,       ///< no session has that uid (deleted, or another kiosk's)
+  StillRecording,      ///< its samples are not complete yet
+  SampleCountDiffers,  ///< the hub holds another number of samples than the kiosk has
+};
+const char* heldAcknowledgementText(HeldAcknowledgement outcome);
 
 /// One row of angles.csv (daemon/armcap/cli.md): NaN = not estimated.
 struct AngleRow {
@@ -238,6 +250,21 @@ class Storage {
   std::vector<SessionInfo> sessionsChangedAfter(int64_t changeNumber, int limit);
   /// The session and everything derived from it; false if it did not exist.
   bool deleteSession(int64_t id);
+
+  // The clinic hub's acknowledgements and retention (daemon/daemon.md "Retention").
+  /// Records that the hub holds the session `uid` with `samplesHeld` samples, when the
+  /// session has ended and has exactly that many (a repeat replaces the time). Touches no
+  /// session row: the change number stays.
+  HeldAcknowledgement acknowledgeHeld(const std::string& uid, int64_t samplesHeld, double nowUnix_s);
+  /// Sessions whose samples retention may remove: done, started before startedBeforeUnix_s,
+  /// acknowledged by the hub with the samples they have, not removed yet; oldest first.
+  std::vector<SessionInfo> sessionsHeldByHub(double startedBeforeUnix_s);
+  /// Removes the session's samples and its large result files (angles.csv, angles.mot,
+  /// markers.trc: the samples' and angles' other forms) in one transaction, when it is still
+  /// one of sessionsHeldByHub(startedBeforeUnix_s); the session row, its angles, joint
+  /// summary, report.json and metrics.json stay, its change number too. False when it no
+  /// longer qualifies.
+  bool removeHeldSamples(int64_t id, double startedBeforeUnix_s, double nowUnix_s);
 
   // Samples: one transaction per call.
   void insertSamples(int64_t sessionId, const std::vector<SampleRow>& rows);
