@@ -1,6 +1,7 @@
 // ApiServer over a fake backend on loopback: command timeouts, stop() during a wait, the
 // configured token, listen errors (label unit: no daemon, no camera).
 #include <armcap/daemon/api_server.h>
+#include <armcap/daemon/storage.h>
 
 #include "held_port.h"
 
@@ -52,6 +53,8 @@ class FakeBackend : public ApiBackend {
     reply({CommandOutcome::Accepted, "", 0});
   }
   std::optional<std::string> calibration() override { return mountingFile; }
+  void sessionsAcknowledged() override { ++acknowledgements; }
+  std::atomic<int> acknowledgements{0};
   std::atomic<bool> calibrating{false};
   std::optional<std::string> mountingFile;
   CommandReplyFn pendingStop;  // called late by the test: must stay safe
@@ -107,6 +110,46 @@ TEST_F(ApiServerFake, ConfiguredTokenNoTokenFileAndPortFile) {
   EXPECT_EQ(cli.Post("/api/v1/sessions/3/process", "", "application/json")->status, 404);
   server.stop();
   EXPECT_FALSE(fs::exists(dir_ / "api.port"));
+}
+
+// The hub's acknowledgement: only {"sessions": [{"uid", "samples"}, ...]} is read; each
+// session is recorded or refused with its reason, and the backend hears of what was recorded.
+TEST_F(ApiServerFake, AcknowledgementTakesOnlyItsBodyAndNamesEachRefusal) {
+  std::string uid;
+  {
+    Storage storage((dir_ / "armcap.db").string());
+    const int64_t id = storage.createSession(0, "sim", 1.8e9);
+    SampleRow row;
+    storage.insertSamples(id, {row});
+    storage.finishSession(id, EndReason::Button, false);
+    uid = storage.session(id)->uid;
+  }
+  ApiServer server(settings_, backend_);
+  server.start();
+  auto cli = client(server);
+  for (const std::string bad :
+       {"", "[]", "{}", "{\"sessions\": []}", "{\"sessions\": {}}", "{\"sessions\": [1]}",
+        "{\"sessions\": [{\"uid\": 1, \"samples\": 1}]}",
+        "{\"sessions\": [{\"uid\": \"u\", \"samples\": -1}]}",
+        "{\"sessions\": [{\"uid\": \"u\", \"samples\": 1.5}]}",
+        "{\"sessions\": [{\"uid\": \"u\", \"samples\": 1, \"x\": 0}]}",
+        "{\"sessions\": [{\"uid\": \"u\", \"samples\": 1}], \"x\": 0}", "{\"sessions\": ["}) {
+    const auto res = cli.Post("/api/v1/sessions/acknowledge", bad, "application/json");
+    ASSERT_TRUE(res) << bad;
+    EXPECT_EQ(res->status, 400) << bad << ": " << res->body;
+  }
+  EXPECT_EQ(backend_.acknowledgements, 0);
+  const auto res = cli.Post("/api/v1/sessions/acknowledge",
+                            "{\"sessions\": [{\"uid\": \"" + uid + "\", \"samples\": 1}, {\"uid\": \"" +
+                                uid + "\", \"samples\": 2}, {\"uid\": \"nobody\", \"samples\": 1}]}",
+                            "application/json");
+  ASSERT_TRUE(res);
+  EXPECT_EQ(res->status, 200);
+  EXPECT_EQ(res->body, "{\"acknowledged\":[\"" + uid + "\"],\"refused\":[{\"reason\":\"the kiosk has "
+                       "another number of samples\",\"uid\":\"" + uid + "\"},{\"reason\":\"no session "
+                       "has this uid\",\"uid\":\"nobody\"}]}");
+  EXPECT_EQ(backend_.acknowledgements, 1);
+  server.stop();
 }
 
 TEST_F(ApiServerFake, CalibrationStartsOnceAndItsFileIs404UntilThere) {
