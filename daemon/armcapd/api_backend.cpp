@@ -243,9 +243,11 @@ int runApplianceWithApi(Appliance& appliance, const DaemonConfig& config) {
   const std::unique_ptr<ApiBackend> backend = makeApplianceApiBackend(
       appliance, config.databasePath(), config.recordingsPath(), [&retention] { retention.wake(); });
   ApiServer server(apiSettingsFrom(config), *backend);
-  retention.start();
   ApiStarter starter(appliance, server);
   appliance.post([&] { starter.attempt(); });
+  // After start-up, as the server: the database is open and migrated by then, and retention
+  // only ever opens it.
+  appliance.post([&] { retention.start(); });
   appliance.onReload([&] { server.reloadToken(); });
   const int rc = appliance.run();  // no timer fires after it returns: starter is done
   server.stop();

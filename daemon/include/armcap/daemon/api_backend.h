@@ -26,8 +26,8 @@ std::unique_ptr<ApiBackend> makeApplianceApiBackend(Appliance& appliance, std::s
 /// [api] of the configuration as server settings.
 ApiSettings apiSettingsFrom(const DaemonConfig& config);
 
-/// Runs the appliance with its REST API and retention ([storage] retention_days, on its own
-/// thread from the start). Init in order: the server starts as the first
+/// Runs the appliance with its REST API and retention ([storage] retention_days, its own
+/// thread, started right after the server). Init in order: the server starts as the first
 /// command of the event loop, so after storage and the loop exist, with the loop thread's
 /// signal mask (SIGTERM reaches only the signalfd) and before READY=1 (which follows the
 /// camera's first word, posted later). Tear down in reverse: the server stops after the
