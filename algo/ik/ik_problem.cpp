@@ -375,6 +375,20 @@ double postureTerm(const Problem& p, std::size_t t, const JointAngles& theta, do
   return cost;
 }
 
+double smoothTerm(const Problem& p, std::size_t t, const JointAngles& before,
+                  const JointAngles& at, double* gradBefore, double* gradAt) {
+  const double w = p.smoothWeight(t);
+  if (w <= 0) return 0.0;  // an unsolvable neighbour's θ may be NaN
+  double cost = 0.0;
+  for (int i = 0; i < 4; ++i) {
+    const double d = at[i] - before[i];
+    cost += w * d * d;
+    if (gradAt) gradAt[i] += 2 * w * d;
+    if (gradBefore) gradBefore[i] -= 2 * w * d;
+  }
+  return cost;
+}
+
 Vec3 pinPoint(const Problem& p, const Pin& pin, const JointAngles& theta,
               std::array<double, 12>* jacobian) {
   ArmJacobians jac;
@@ -383,40 +397,70 @@ Vec3 pinPoint(const Problem& p, const Pin& pin, const JointAngles& theta,
   return pin.hand ? pts.hand : pts.elbow;
 }
 
-double pinTerm(const Problem& p, const Pin& pin, const Vec3& a, const Vec3& b,
-               const std::array<double, 12>* jacA, double* gradA) {
+double pinTerm(const Problem& p, const Pin& pin, const JointAngles& theta, const Vec3& target,
+               double* grad) {
   // Pins (4a, 4b) as a stiff penalty rather than equalities: three equalities on a point
   // that is at a fixed distance l from the shoulder are rank-deficient for SQP.
   const double l = pin.hand ? p.settings.lengths.upperArm_m + p.settings.lengths.forearm_m
                             : p.settings.lengths.upperArm_m;
   const double w = p.settings.occlusionPinWeight / (l * l);
-  const Vec3 e = sub(a, b);
-  if (gradA && jacA) {
-    const std::array<double, 12>& j = *jacA;
+  std::array<double, 12> j;
+  const Vec3 e = sub(pinPoint(p, pin, theta, grad ? &j : nullptr), target);
+  if (grad)
     for (int k = 0; k < 4; ++k)
-      gradA[k] += 2.0 * w * (e.x * j[k] + e.y * j[4 + k] + e.z * j[8 + k]);
-  }
+      grad[k] += 2.0 * w * (e.x * j[k] + e.y * j[4 + k] + e.z * j[8 + k]);
   return w * (e.x * e.x + e.y * e.y + e.z * e.z);
 }
 
-ObjectiveParts objective(const Problem& p, const std::vector<JointAngles>& theta) {
+void collectPinTargets(const Problem& p, const std::vector<JointAngles>& theta,
+                       std::size_t first, std::size_t last, bool sourcesAfter,
+                       std::vector<PinTarget>& out) {
+  for (std::size_t t = first; t < last; ++t)
+    for (std::size_t k : p.pinsOf[t]) {
+      const Pin& pin = p.pins[k];
+      if (pin.pinned != t || !p.solvable[t] || !p.solvable[pin.source]) continue;
+      if (!std::isfinite(theta[pin.source][0]) || (!sourcesAfter && pin.source >= last)) continue;
+      out.push_back({&pin, pinPoint(p, pin, theta[pin.source], nullptr)});
+    }
+}
+
+ObjectiveParts objectiveTerms(const Problem& p, const std::vector<JointAngles>& theta,
+                              const ObjectiveScope& scope, const double* x, double* grad) {
+  const std::size_t first = scope.first, last = scope.last;
+  auto angles = [&](std::size_t t) -> JointAngles {
+    if (!x || t < first || t >= last) return theta[t];
+    const double* v = x + 4 * (t - first);
+    return {v[0], v[1], v[2], v[3]};
+  };
+  auto gradOf = [&](std::size_t t) -> double* {
+    return grad && t >= first && t < last ? grad + 4 * (t - first) : nullptr;
+  };
+  if (grad) std::fill(grad, grad + 4 * (last - first), 0.0);
   ObjectiveParts parts;
-  for (std::size_t t = 0; t < p.n; ++t) {
+  for (std::size_t t = first; t < last; ++t) {
     if (!p.solvable[t]) continue;
-    parts.marker += markerTerm(p, t, theta[t], nullptr);
-    parts.posture += postureTerm(p, t, theta[t], nullptr);
-    const double w = p.smoothWeight(t);
-    if (w > 0)
-      for (int i = 0; i < 4; ++i) {
-        const double d = theta[t][i] - theta[t - 1][i];
-        parts.smooth += w * d * d;
-      }
+    const JointAngles th = angles(t);
+    parts.marker += markerTerm(p, t, th, gradOf(t));
+    parts.posture += postureTerm(p, t, th, gradOf(t));
   }
-  for (const Pin& pin : p.pins)
-    if (p.solvable[pin.pinned] && p.solvable[pin.source])
-      parts.pin += pinTerm(p, pin, pinPoint(p, pin, theta[pin.pinned], nullptr),
-                           pinPoint(p, pin, theta[pin.source], nullptr), nullptr, nullptr);
+  // Pair t couples t − 1 and t: the pairs inside, and those across the seams if asked.
+  const std::size_t pairFirst = std::max<std::size_t>(scope.previousSeam ? first : first + 1, 1);
+  const std::size_t pairEnd = std::min(scope.nextSeam ? last + 1 : last, p.n);
+  for (std::size_t t = pairFirst; t < pairEnd; ++t)
+    parts.smooth += smoothTerm(p, t, angles(t - 1), angles(t), gradOf(t - 1), gradOf(t));
+  for (std::size_t k = 0; k < scope.pinCount; ++k) {
+    const PinTarget& target = scope.pins[k];
+    const std::size_t t = target.pin->pinned;
+    parts.pin += pinTerm(p, *target.pin, angles(t), target.point, gradOf(t));
+  }
   return parts;
+}
+
+ObjectiveParts objective(const Problem& p, const std::vector<JointAngles>& theta) {
+  std::vector<PinTarget> pins;
+  collectPinTargets(p, theta, 0, p.n, true, pins);
+  return objectiveTerms(p, theta, {0, p.n, false, false, pins.data(), pins.size()}, nullptr,
+                        nullptr);
 }
 
 void finiteDifferences(const Problem& p, const std::vector<JointAngles>& theta, std::size_t t,

@@ -4,6 +4,7 @@
 #include <armcap/algo/dynamics.h>
 #include <armcap/algo/ik.h>
 
+#include <array>
 #include <cstddef>
 #include <cstdint>
 #include <vector>
@@ -82,22 +83,61 @@ double swivelSeenNear(Problem& p, std::size_t t, double& weight);
 /// The elbow point of swivel angle φ for a hand at handRel and the model's lengths.
 Vec3 elbowAtSwivel(const Problem& p, const Vec3& handRel, double swivel_rad);
 
-/// Marker cost (1) of one sample (unnormalised), gradient added to grad if not null.
+// The objective's terms, each defined once here with its gradient, and composed by
+// objectiveTerms() for every use: the per-sample and window solves and the report's
+// objective(). A gradient argument, where not null, is added to (4 entries per sample).
+
+/// Marker cost (1) of one sample (unnormalised).
 double markerTerm(const Problem& p, std::size_t t, const JointAngles& theta, double* grad);
 /// Posture term of cost (3) of one sample.
 double postureTerm(const Problem& p, std::size_t t, const JointAngles& theta, double* grad);
-/// Pin term (4a/4b) between model points: weight · |a − b|² / l², gradient wrt a if asked.
-double pinTerm(const Problem& p, const Pin& pin, const Vec3& a, const Vec3& b,
-               const std::array<double, 12>* jacA, double* gradA);
+/// Regularity between samples t − 1 and t: smoothWeight(t) · |θ(t) − θ(t−1)|², with the
+/// gradients wrt θ(t−1) (before) and θ(t) (at).
+double smoothTerm(const Problem& p, std::size_t t, const JointAngles& before,
+                  const JointAngles& at, double* gradBefore, double* gradAt);
 /// Model point of a pin's marker and its Jacobian.
 Vec3 pinPoint(const Problem& p, const Pin& pin, const JointAngles& theta,
               std::array<double, 12>* jacobian);
+/// Pin term (4a/4b): weight · |P(θ) − target|² / l², P the pin's model point of the pinned
+/// sample at θ, gradient wrt θ.
+double pinTerm(const Problem& p, const Pin& pin, const JointAngles& theta, const Vec3& target,
+               double* grad);
 
-/// The whole objective (unnormalised sum; J = sum / n) and its parts.
+/// A pin with its source sample's model point, held fixed while the pinned sample moves:
+/// pins pull the occluded sample only, never the sample where the marker is seen.
+struct PinTarget {
+  const Pin* pin = nullptr;
+  Vec3 point{};
+};
+/// Appends to out the pins acting on samples [first, last): pinned there, both samples
+/// solvable and the source estimated (θ finite), with the source's point at theta; without
+/// sourcesAfter, not the pins whose source is at or after `last` (a causal pass).
+void collectPinTargets(const Problem& p, const std::vector<JointAngles>& theta,
+                       std::size_t first, std::size_t last, bool sourcesAfter,
+                       std::vector<PinTarget>& out);
+
+/// The objective (unnormalised sum; J = sum / n) and its parts.
 struct ObjectiveParts {
   double marker = 0.0, smooth = 0.0, posture = 0.0, pin = 0.0;
   double total() const { return marker + smooth + posture + pin; }
 };
+
+/// Which terms an evaluation over the samples [first, last) takes: their own terms (cost 1,
+/// cost 3), the regularity between consecutive ones and, if asked, across each seam with
+/// the fixed sample outside, and the given pins (their pinned samples inside).
+struct ObjectiveScope {
+  std::size_t first = 0, last = 0;
+  bool previousSeam = true;  ///< regularity between first − 1 and first
+  bool nextSeam = true;      ///< regularity between last − 1 and last
+  const PinTarget* pins = nullptr;
+  std::size_t pinCount = 0;
+};
+/// The terms of `scope` with θ of its samples from x (4 per sample, in order; null: from
+/// theta) and of the samples outside from theta; grad (4 per sample of the scope) is
+/// overwritten if not null. Unsolvable samples add nothing. Allocates nothing.
+ObjectiveParts objectiveTerms(const Problem& p, const std::vector<JointAngles>& theta,
+                              const ObjectiveScope& scope, const double* x, double* grad);
+/// The whole objective of theta: objectiveTerms() over every sample and pin.
 ObjectiveParts objective(const Problem& p, const std::vector<JointAngles>& theta);
 
 /// θ̇ and θ̈ of sample t by central differences (hasTorque(t) must hold), and the torque (2b).

@@ -79,45 +79,14 @@ class Slsqp {
 
 // ---- per-sample subproblem --------------------------------------------------------------
 
-struct PinTarget {
-  const Pin* pin;
-  Vec3 point;  // the partner sample's model point, fixed during this solve
-};
-
 struct SampleContext {
   const Problem* p = nullptr;
-  std::size_t t = 0;
-  const JointAngles* prev = nullptr;
-  const JointAngles* next = nullptr;
-  double wPrev = 0.0, wNext = 0.0;
-  PinTarget targets[4] = {};
-  int targetCount = 0;
+  const std::vector<JointAngles>* theta = nullptr;  // the neighbours, fixed during the solve
+  ObjectiveScope scope;                              // the one sample solved
 };
 
 double sampleCost(const SampleContext& c, const double* x, double* grad) {
-  const JointAngles th{x[0], x[1], x[2], x[3]};
-  double g[4] = {0, 0, 0, 0};
-  double* gp = grad ? g : nullptr;
-  double cost = markerTerm(*c.p, c.t, th, gp) + postureTerm(*c.p, c.t, th, gp);
-  for (int i = 0; i < 4; ++i) {
-    if (c.prev) {
-      const double d = x[i] - (*c.prev)[i];
-      cost += c.wPrev * d * d;
-      g[i] += 2 * c.wPrev * d;
-    }
-    if (c.next) {
-      const double d = x[i] - (*c.next)[i];
-      cost += c.wNext * d * d;
-      g[i] += 2 * c.wNext * d;
-    }
-  }
-  for (int k = 0; k < c.targetCount; ++k) {
-    std::array<double, 12> jac;
-    const Vec3 a = pinPoint(*c.p, *c.targets[k].pin, th, &jac);
-    cost += pinTerm(*c.p, *c.targets[k].pin, a, c.targets[k].point, &jac, gp);
-  }
-  if (grad) std::copy(g, g + 4, grad);
-  return cost;
+  return objectiveTerms(*c.p, *c.theta, c.scope, x, grad).total();
 }
 
 double sampleObjective(unsigned, const double* x, double* grad, void* data) {
@@ -149,11 +118,7 @@ class IkSolver {
   static constexpr Neighbours kBoth{true, true, true};          // Gauss–Seidel sweeps
 
   /// Solves sample t with its neighbours fixed (see Neighbours). Returns max |Δθ|.
-  /// terms at all (the occlusion restart). Returns max |Δθ|.
   double solveSample(std::size_t t, Neighbours use, const JointAngles& start) {
-    SampleContext c;
-    c.p = &p_;
-    c.t = t;
     const bool prevOk = use.previous && t > 0 && p_.solvable[t - 1];
     const bool nextOk = use.next && t + 1 < p_.n && p_.solvable[t + 1];
     double lo[4], hi[4];
@@ -161,24 +126,15 @@ class IkSolver {
       lo[i] = p_.settings.minAngle_rad[i];
       hi[i] = p_.settings.maxAngle_rad[i];
     }
-    if (prevOk) {
-      c.prev = &theta_[t - 1];
-      c.wPrev = p_.smoothWeight(t);
-      if (use.velocityBox) clampBox(lo, hi, theta_[t - 1], p_.maxStep_rad(t));
-    }
-    if (nextOk) {
-      c.next = &theta_[t + 1];
-      c.wNext = p_.smoothWeight(t + 1);
-      if (use.velocityBox) clampBox(lo, hi, theta_[t + 1], p_.maxStep_rad(t + 1));
-    }
-    // Pins act on the occluded sample only: the source sample, where the marker is seen,
-    // is not pulled towards a possibly poor estimate inside the occlusion.
-    for (std::size_t k : p_.pinsOf[t]) {
-      const Pin& pin = p_.pins[k];
-      if (pin.pinned != t || !std::isfinite(theta_[pin.source][0]) || c.targetCount == 4) continue;
-      if (!use.next && pin.source > t) continue;  // not solved yet in a causal pass
-      c.targets[c.targetCount++] = {&pin, pinPoint(p_, pin, theta_[pin.source], nullptr)};
-    }
+    if (prevOk && use.velocityBox) clampBox(lo, hi, theta_[t - 1], p_.maxStep_rad(t));
+    if (nextOk && use.velocityBox) clampBox(lo, hi, theta_[t + 1], p_.maxStep_rad(t + 1));
+    // A causal pass has not solved the samples after t yet.
+    samplePins_.clear();
+    collectPinTargets(p_, theta_, t, t + 1, use.next, samplePins_);
+    SampleContext c;
+    c.p = &p_;
+    c.theta = &theta_;
+    c.scope = {t, t + 1, prevOk, nextOk, samplePins_.data(), samplePins_.size()};
     double x[4];
     for (int i = 0; i < 4; ++i) x[i] = std::clamp(start[i], lo[i], hi[i]);
     nlopt_set_lower_bounds(sample_.get(), lo);
@@ -253,8 +209,7 @@ class IkSolver {
     std::size_t a, b;                  // free samples [a, b)
     std::vector<std::size_t> pairs;    // t: (2c) between t − 1 and t
     std::vector<std::size_t> torques;  // t: (2b) at t
-    std::vector<std::size_t> pins;     // pins whose occluded sample is in the window
-    std::vector<Vec3> pinTargets;      // their sources' points, fixed for the window
+    std::vector<PinTarget> pins;       // pins whose occluded sample is in the window
   };
   double windowCost(const Window& w, const double* x, double* grad);
   void windowVelocity(const Window& w, const double* x, double* result, double* grad);
@@ -288,6 +243,7 @@ class IkSolver {
   IkReport& report_;
   Slsqp sample_;
   double lastCost_ = 0.0;
+  std::vector<PinTarget> samplePins_;  // the pins of the sample being solved, reused
 };
 
 namespace {
@@ -315,36 +271,8 @@ void windowTorqueConstraint(unsigned, double* result, unsigned, const double* x,
 }  // namespace
 
 double IkSolver::windowCost(const Window& w, const double* x, double* grad) {
-  load(const_cast<Window&>(w), theta_, x);
-  const std::size_t nv = 4 * (w.b - w.a);
-  if (grad) std::fill(grad, grad + nv, 0.0);
-  auto gradOf = [&](std::size_t t) -> double* {
-    return grad && t >= w.a && t < w.b ? grad + 4 * (t - w.a) : nullptr;
-  };
-  double cost = 0.0;
-  for (std::size_t t = w.a; t < w.b; ++t) {
-    cost += markerTerm(p_, t, theta_[t], gradOf(t));
-    cost += postureTerm(p_, t, theta_[t], gradOf(t));
-  }
-  for (std::size_t t = w.a; t <= w.b && t < p_.n; ++t) {
-    const double sw = p_.smoothWeight(t);
-    if (sw <= 0) continue;
-    double* g1 = gradOf(t);
-    double* g0 = gradOf(t - 1);
-    for (int i = 0; i < 4; ++i) {
-      const double d = theta_[t][i] - theta_[t - 1][i];
-      cost += sw * d * d;
-      if (g1) g1[i] += 2 * sw * d;
-      if (g0) g0[i] -= 2 * sw * d;
-    }
-  }
-  for (std::size_t k = 0; k < w.pins.size(); ++k) {
-    const Pin& pin = p_.pins[w.pins[k]];
-    std::array<double, 12> ja;
-    const Vec3 pa = pinPoint(p_, pin, theta_[pin.pinned], &ja);
-    cost += pinTerm(p_, pin, pa, w.pinTargets[k], &ja, gradOf(pin.pinned));
-  }
-  return cost;
+  const ObjectiveScope scope{w.a, w.b, true, true, w.pins.data(), w.pins.size()};
+  return objectiveTerms(p_, theta_, scope, x, grad).total();
 }
 
 void IkSolver::windowVelocity(const Window& w, const double* x, double* result, double* grad) {
@@ -426,19 +354,13 @@ void IkSolver::windowViolation(const Window& w, double& velocity_rad, double& to
 
 IkWindow IkSolver::solveWindow(std::size_t first, std::size_t count, bool includeTorque,
                                int maxEval, double relativeTolerance) {
-  Window w{this, first, first + count, {}, {}, {}, {}};
+  Window w{this, first, first + count, {}, {}, {}};
   for (std::size_t t = std::max<std::size_t>(w.a, 1); t <= w.b && t < p_.n; ++t)
     if (p_.solvable[t] && p_.solvable[t - 1]) w.pairs.push_back(t);
   if (includeTorque)
     for (std::size_t t = w.a > 0 ? w.a - 1 : 0; t <= w.b && t < p_.n; ++t)
       if (p_.hasTorque(t)) w.torques.push_back(t);
-  for (std::size_t k = 0; k < p_.pins.size(); ++k) {
-    const Pin& pin = p_.pins[k];
-    if (pin.pinned >= w.a && pin.pinned < w.b) {
-      w.pins.push_back(k);
-      w.pinTargets.push_back(pinPoint(p_, pin, theta_[pin.source], nullptr));
-    }
-  }
+  collectPinTargets(p_, theta_, w.a, w.b, true, w.pins);
   const unsigned nv = static_cast<unsigned>(4 * count);
   std::vector<double> x(nv), lo(nv), hi(nv), original(nv);
   for (std::size_t t = w.a; t < w.b; ++t)

@@ -1,5 +1,8 @@
 # tests/ik: the constrained IK (algo_ik) and the trajectory stage (daemon_pipeline).
 armcap_test(test_ik_roundtrip SOURCES test_ik_roundtrip.cpp LIBS algo_ik LABELS unit TIMEOUT 120)
+# The objective's composition is internal to algo_ik (ik_problem.h), tested from its folder.
+armcap_test(test_ik_objective SOURCES test_ik_objective.cpp LIBS algo_ik LABELS unit)
+target_include_directories(test_ik_objective PRIVATE ${PROJECT_SOURCE_DIR}/algo/ik)
 armcap_test(test_ik_windowed SOURCES test_ik_windowed.cpp LIBS algo_ik LABELS unit TIMEOUT 300)
 armcap_test(test_ik_occlusion SOURCES test_ik_occlusion.cpp LIBS algo_ik LABELS unit TIMEOUT 120)
 armcap_test(test_ik_constraints SOURCES test_ik_constraints.cpp LIBS algo_ik LABELS unit TIMEOUT 120)
