@@ -375,20 +375,6 @@ double postureTerm(const Problem& p, std::size_t t, const JointAngles& theta, do
   return cost;
 }
 
-double smoothTerm(const Problem& p, std::size_t t, const JointAngles& before,
-                  const JointAngles& at, double* gradBefore, double* gradAt) {
-  const double w = p.smoothWeight(t);
-  if (w <= 0) return 0.0;  // an unsolvable neighbour's θ may be NaN
-  double cost = 0.0;
-  for (int i = 0; i < 4; ++i) {
-    const double d = at[i] - before[i];
-    cost += w * d * d;
-    if (gradAt) gradAt[i] += 2 * w * d;
-    if (gradBefore) gradBefore[i] -= 2 * w * d;
-  }
-  return cost;
-}
-
 Vec3 pinPoint(const Problem& p, const Pin& pin, const JointAngles& theta,
               std::array<double, 12>* jacobian) {
   ArmJacobians jac;
@@ -407,26 +393,49 @@ double pinTerm(const Problem& p, const Pin& pin, const JointAngles& theta, const
   std::array<double, 12> j;
   const Vec3 e = sub(pinPoint(p, pin, theta, grad ? &j : nullptr), target);
   if (grad)
-    for (int k = 0; k < 4; ++k)
-      grad[k] += 2.0 * w * (e.x * j[k] + e.y * j[4 + k] + e.z * j[8 + k]);
+    for (int k = 0; k < 4; ++k) grad[k] += 2.0 * w * (e.x * j[k] + e.y * j[4 + k] + e.z * j[8 + k]);
   return w * (e.x * e.x + e.y * e.y + e.z * e.z);
 }
 
-void collectPinTargets(const Problem& p, const std::vector<JointAngles>& theta,
-                       std::size_t first, std::size_t last, bool sourcesAfter,
-                       std::vector<PinTarget>& out) {
-  for (std::size_t t = first; t < last; ++t)
-    for (std::size_t k : p.pinsOf[t]) {
-      const Pin& pin = p.pins[k];
-      if (pin.pinned != t || !p.solvable[t] || !p.solvable[pin.source]) continue;
-      if (!std::isfinite(theta[pin.source][0]) || (!sourcesAfter && pin.source >= last)) continue;
-      out.push_back({&pin, pinPoint(p, pin, theta[pin.source], nullptr)});
-    }
+void collectPinTargets(const Problem& p, const std::vector<JointAngles>& theta, std::size_t first,
+                       std::size_t last, bool sourcesAfter, std::vector<PinTarget>& out) {
+  auto add = [&](const Pin& pin) {
+    if (pin.pinned < first || pin.pinned >= last) return;
+    if (!p.solvable[pin.pinned] || !p.solvable[pin.source]) return;
+    if (!std::isfinite(theta[pin.source][0]) || (!sourcesAfter && pin.source >= last)) return;
+    out.push_back({&pin, pinPoint(p, pin, theta[pin.source], nullptr)});
+  };
+  if (last - first == 1) {  // pinsOf lists a sample's pins in the order of p.pins
+    for (std::size_t k : p.pinsOf[first]) add(p.pins[k]);
+  } else {
+    for (const Pin& pin : p.pins) add(pin);
+  }
+}
+
+double sampleObjective(const Problem& p, const std::vector<JointAngles>& theta, std::size_t t,
+                       bool previous, bool next, const PinTarget* pins, std::size_t pinCount,
+                       const double* x, double* grad) {
+  const JointAngles th{x[0], x[1], x[2], x[3]};
+  double g[4] = {0, 0, 0, 0};
+  double* gp = grad ? g : nullptr;
+  double cost = 0.0;
+  cost += markerTerm(p, t, th, gp);
+  cost += postureTerm(p, t, th, gp);
+  const double wPrev = previous && t > 0 ? p.smoothWeight(t) : 0.0;
+  const double wNext = next && t + 1 < p.n ? p.smoothWeight(t + 1) : 0.0;
+  for (int i = 0; i < 4; ++i) {
+    if (wPrev > 0) cost += smoothTerm(wPrev, theta[t - 1][i], x[i], nullptr, gp ? gp + i : nullptr);
+    if (wNext > 0) cost += smoothTerm(wNext, x[i], theta[t + 1][i], gp ? gp + i : nullptr, nullptr);
+  }
+  for (std::size_t k = 0; k < pinCount; ++k)
+    cost += pinTerm(p, *pins[k].pin, th, pins[k].point, gp);
+  if (grad) std::copy(g, g + 4, grad);
+  return cost;
 }
 
 ObjectiveParts objectiveTerms(const Problem& p, const std::vector<JointAngles>& theta,
-                              const ObjectiveScope& scope, const double* x, double* grad) {
-  const std::size_t first = scope.first, last = scope.last;
+                              std::size_t first, std::size_t last, const PinTarget* pins,
+                              std::size_t pinCount, const double* x, double* grad) {
   auto angles = [&](std::size_t t) -> JointAngles {
     if (!x || t < first || t >= last) return theta[t];
     const double* v = x + 4 * (t - first);
@@ -437,21 +446,30 @@ ObjectiveParts objectiveTerms(const Problem& p, const std::vector<JointAngles>& 
   };
   if (grad) std::fill(grad, grad + 4 * (last - first), 0.0);
   ObjectiveParts parts;
+  auto add = [&parts](double& part, double value) {
+    part += value;
+    parts.sum += value;
+  };
   for (std::size_t t = first; t < last; ++t) {
     if (!p.solvable[t]) continue;
     const JointAngles th = angles(t);
-    parts.marker += markerTerm(p, t, th, gradOf(t));
-    parts.posture += postureTerm(p, t, th, gradOf(t));
+    add(parts.marker, markerTerm(p, t, th, gradOf(t)));
+    add(parts.posture, postureTerm(p, t, th, gradOf(t)));
   }
-  // Pair t couples t − 1 and t: the pairs inside, and those across the seams if asked.
-  const std::size_t pairFirst = std::max<std::size_t>(scope.previousSeam ? first : first + 1, 1);
-  const std::size_t pairEnd = std::min(scope.nextSeam ? last + 1 : last, p.n);
-  for (std::size_t t = pairFirst; t < pairEnd; ++t)
-    parts.smooth += smoothTerm(p, t, angles(t - 1), angles(t), gradOf(t - 1), gradOf(t));
-  for (std::size_t k = 0; k < scope.pinCount; ++k) {
-    const PinTarget& target = scope.pins[k];
-    const std::size_t t = target.pin->pinned;
-    parts.pin += pinTerm(p, *target.pin, angles(t), target.point, gradOf(t));
+  // Pair t couples t − 1 and t.
+  for (std::size_t t = std::max<std::size_t>(first, 1); t <= last && t < p.n; ++t) {
+    const double w = p.smoothWeight(t);
+    if (w <= 0) continue;  // an unsolvable neighbour's θ may be NaN
+    const JointAngles before = angles(t - 1), at = angles(t);
+    double* gBefore = gradOf(t - 1);
+    double* gAt = gradOf(t);
+    for (int i = 0; i < 4; ++i)
+      add(parts.smooth, smoothTerm(w, before[i], at[i], gBefore ? gBefore + i : nullptr,
+                                   gAt ? gAt + i : nullptr));
+  }
+  for (std::size_t k = 0; k < pinCount; ++k) {
+    const std::size_t t = pins[k].pin->pinned;
+    add(parts.pin, pinTerm(p, *pins[k].pin, angles(t), pins[k].point, gradOf(t)));
   }
   return parts;
 }
@@ -459,8 +477,7 @@ ObjectiveParts objectiveTerms(const Problem& p, const std::vector<JointAngles>& 
 ObjectiveParts objective(const Problem& p, const std::vector<JointAngles>& theta) {
   std::vector<PinTarget> pins;
   collectPinTargets(p, theta, 0, p.n, true, pins);
-  return objectiveTerms(p, theta, {0, p.n, false, false, pins.data(), pins.size()}, nullptr,
-                        nullptr);
+  return objectiveTerms(p, theta, 0, p.n, pins.data(), pins.size(), nullptr, nullptr);
 }
 
 void finiteDifferences(const Problem& p, const std::vector<JointAngles>& theta, std::size_t t,

@@ -83,18 +83,23 @@ double swivelSeenNear(Problem& p, std::size_t t, double& weight);
 /// The elbow point of swivel angle φ for a hand at handRel and the model's lengths.
 Vec3 elbowAtSwivel(const Problem& p, const Vec3& handRel, double swivel_rad);
 
-// The objective's terms, each defined once here with its gradient, and composed by
-// objectiveTerms() for every use: the per-sample and window solves and the report's
-// objective(). A gradient argument, where not null, is added to (4 entries per sample).
+// The objective's terms, each defined once here with its gradient, and their sums for the
+// three uses: the per-sample solve (sampleObjective), the window solve and the report
+// (objectiveTerms). A term adds its gradient to `grad` where that is not null.
 
 /// Marker cost (1) of one sample (unnormalised).
 double markerTerm(const Problem& p, std::size_t t, const JointAngles& theta, double* grad);
 /// Posture term of cost (3) of one sample.
 double postureTerm(const Problem& p, std::size_t t, const JointAngles& theta, double* grad);
-/// Regularity between samples t − 1 and t: smoothWeight(t) · |θ(t) − θ(t−1)|², with the
-/// gradients wrt θ(t−1) (before) and θ(t) (at).
-double smoothTerm(const Problem& p, std::size_t t, const JointAngles& before,
-                  const JointAngles& at, double* gradBefore, double* gradAt);
+/// Regularity of one joint between samples t − 1 and t: weight · (θ(t) − θ(t−1))² with
+/// weight = Problem::smoothWeight(t), the gradient wrt θ(t−1) (before) and θ(t) (at).
+inline double smoothTerm(double weight, double before, double at, double* gradBefore,
+                         double* gradAt) {
+  const double d = at - before;
+  if (gradAt) *gradAt += 2 * weight * d;
+  if (gradBefore) *gradBefore -= 2 * weight * d;
+  return weight * d * d;
+}
 /// Model point of a pin's marker and its Jacobian.
 Vec3 pinPoint(const Problem& p, const Pin& pin, const JointAngles& theta,
               std::array<double, 12>* jacobian);
@@ -109,34 +114,36 @@ struct PinTarget {
   const Pin* pin = nullptr;
   Vec3 point{};
 };
-/// Appends to out the pins acting on samples [first, last): pinned there, both samples
-/// solvable and the source estimated (θ finite), with the source's point at theta; without
-/// sourcesAfter, not the pins whose source is at or after `last` (a causal pass).
-void collectPinTargets(const Problem& p, const std::vector<JointAngles>& theta,
-                       std::size_t first, std::size_t last, bool sourcesAfter,
-                       std::vector<PinTarget>& out);
+/// Appends to out, in the order of Problem::pins, the pins acting on samples [first, last):
+/// pinned there, both samples solvable and the source estimated (θ finite), with the
+/// source's point at theta; without sourcesAfter, not those whose source is at or after
+/// `last` (not estimated yet in a causal pass).
+void collectPinTargets(const Problem& p, const std::vector<JointAngles>& theta, std::size_t first,
+                       std::size_t last, bool sourcesAfter, std::vector<PinTarget>& out);
 
-/// The objective (unnormalised sum; J = sum / n) and its parts.
+/// What the per-sample solve minimises, θ(t) = x: the sample's cost (1) and (3), the
+/// regularity towards the fixed neighbours asked for (t − 1, t + 1, where they exist) and
+/// the given pins (pinned at t). grad (4) is overwritten if not null. Allocates nothing.
+double sampleObjective(const Problem& p, const std::vector<JointAngles>& theta, std::size_t t,
+                       bool previous, bool next, const PinTarget* pins, std::size_t pinCount,
+                       const double* x, double* grad);
+
+/// The objective (unnormalised; J = total / n) by part, and `sum`: the same terms added in
+/// the order they are evaluated, what the window solve minimises (total() regroups them,
+/// equal but for rounding).
 struct ObjectiveParts {
   double marker = 0.0, smooth = 0.0, posture = 0.0, pin = 0.0;
+  double sum = 0.0;
   double total() const { return marker + smooth + posture + pin; }
 };
-
-/// Which terms an evaluation over the samples [first, last) takes: their own terms (cost 1,
-/// cost 3), the regularity between consecutive ones and, if asked, across each seam with
-/// the fixed sample outside, and the given pins (their pinned samples inside).
-struct ObjectiveScope {
-  std::size_t first = 0, last = 0;
-  bool previousSeam = true;  ///< regularity between first − 1 and first
-  bool nextSeam = true;      ///< regularity between last − 1 and last
-  const PinTarget* pins = nullptr;
-  std::size_t pinCount = 0;
-};
-/// The terms of `scope` with θ of its samples from x (4 per sample, in order; null: from
-/// theta) and of the samples outside from theta; grad (4 per sample of the scope) is
-/// overwritten if not null. Unsolvable samples add nothing. Allocates nothing.
+/// The terms that involve samples [first, last): their cost (1) and (3), the regularity of
+/// every pair of consecutive samples with one of them inside (across the seams too, the
+/// samples outside fixed) and the given pins (pinned inside). θ inside from x (4 a sample,
+/// in order; null: from theta), outside from theta; grad (4 a sample inside) is overwritten
+/// if not null. Unsolvable samples add nothing. Allocates nothing.
 ObjectiveParts objectiveTerms(const Problem& p, const std::vector<JointAngles>& theta,
-                              const ObjectiveScope& scope, const double* x, double* grad);
+                              std::size_t first, std::size_t last, const PinTarget* pins,
+                              std::size_t pinCount, const double* x, double* grad);
 /// The whole objective of theta: objectiveTerms() over every sample and pin.
 ObjectiveParts objective(const Problem& p, const std::vector<JointAngles>& theta);
 

@@ -82,14 +82,17 @@ class Slsqp {
 struct SampleContext {
   const Problem* p = nullptr;
   const std::vector<JointAngles>* theta = nullptr;  // the neighbours, fixed during the solve
-  ObjectiveScope scope;                              // the one sample solved
+  std::size_t t = 0;
+  bool previous = false, next = false;
+  const std::vector<PinTarget>* pins = nullptr;
 };
 
 double sampleCost(const SampleContext& c, const double* x, double* grad) {
-  return objectiveTerms(*c.p, *c.theta, c.scope, x, grad).total();
+  return ik_detail::sampleObjective(*c.p, *c.theta, c.t, c.previous, c.next, c.pins->data(),
+                                    c.pins->size(), x, grad);
 }
 
-double sampleObjective(unsigned, const double* x, double* grad, void* data) {
+double nloptSampleObjective(unsigned, const double* x, double* grad, void* data) {
   return sampleCost(*static_cast<const SampleContext*>(data), x, grad);
 }
 
@@ -128,18 +131,21 @@ class IkSolver {
     }
     if (prevOk && use.velocityBox) clampBox(lo, hi, theta_[t - 1], p_.maxStep_rad(t));
     if (nextOk && use.velocityBox) clampBox(lo, hi, theta_[t + 1], p_.maxStep_rad(t + 1));
-    // A causal pass has not solved the samples after t yet.
+    // Without the next neighbour (a causal pass) the samples after t are not estimated yet.
     samplePins_.clear();
     collectPinTargets(p_, theta_, t, t + 1, use.next, samplePins_);
     SampleContext c;
     c.p = &p_;
     c.theta = &theta_;
-    c.scope = {t, t + 1, prevOk, nextOk, samplePins_.data(), samplePins_.size()};
+    c.t = t;
+    c.previous = prevOk;
+    c.next = nextOk;
+    c.pins = &samplePins_;
     double x[4];
     for (int i = 0; i < 4; ++i) x[i] = std::clamp(start[i], lo[i], hi[i]);
     nlopt_set_lower_bounds(sample_.get(), lo);
     nlopt_set_upper_bounds(sample_.get(), hi);
-    nlopt_set_min_objective(sample_.get(), sampleObjective, &c);
+    nlopt_set_min_objective(sample_.get(), nloptSampleObjective, &c);
     double startCost = sampleCost(c, x, nullptr);
     double xs[4] = {x[0], x[1], x[2], x[3]};
     double cost = 0.0;
@@ -271,8 +277,7 @@ void windowTorqueConstraint(unsigned, double* result, unsigned, const double* x,
 }  // namespace
 
 double IkSolver::windowCost(const Window& w, const double* x, double* grad) {
-  const ObjectiveScope scope{w.a, w.b, true, true, w.pins.data(), w.pins.size()};
-  return objectiveTerms(p_, theta_, scope, x, grad).total();
+  return objectiveTerms(p_, theta_, w.a, w.b, w.pins.data(), w.pins.size(), x, grad).sum;
 }
 
 void IkSolver::windowVelocity(const Window& w, const double* x, double* result, double* grad) {

@@ -1,8 +1,8 @@
-// The IK objective's one composition (objectiveTerms of ik_problem.h) in the scopes its three
-// users evaluate: the per-sample solve (one sample, its neighbours fixed), the window solve
-// (a run of samples, the seams fixed) and the report's objective() (everything). On a small
-// random problem with every term present they must add up to the same J, and each gradient
-// must match central finite differences of its own value.
+// The IK objective's three uses (ik_problem.h): what the per-sample solve minimises
+// (sampleObjective: one sample, its neighbours fixed), what the window solve minimises
+// (objectiveTerms: a run of samples, the seams fixed) and the report's objective(). On a small
+// random problem with every term present they must add up to the same J and change with
+// their variables as J does, and each gradient must match central differences of its value.
 #include "ik_problem.h"
 #include "ik_synthetic.h"
 
@@ -21,10 +21,10 @@ using algo::JointAngles;
 using algo::ik_detail::collectPinTargets;
 using algo::ik_detail::objective;
 using algo::ik_detail::ObjectiveParts;
-using algo::ik_detail::ObjectiveScope;
 using algo::ik_detail::objectiveTerms;
 using algo::ik_detail::PinTarget;
 using algo::ik_detail::Problem;
+using algo::ik_detail::sampleObjective;
 
 constexpr double kAgreement = 1e-12;  // relative, between sums of the same terms
 
@@ -53,35 +53,58 @@ RandomProblem makeRandomProblem(unsigned seed) {
     JointAngles th = trial.truth_rad[t];
     for (int i = 0; i < 4; ++i)
       th[i] = std::clamp(th[i] + offset(rng), settings.minAngle_rad[i], settings.maxAngle_rad[i]);
-    r.theta.push_back(r.p.solvable[t] ? th : JointAngles{algo::kNaN, algo::kNaN, algo::kNaN,
-                                                         algo::kNaN});
+    r.theta.push_back(
+        r.p.solvable[t] ? th : JointAngles{algo::kNaN, algo::kNaN, algo::kNaN, algo::kNaN});
   }
   algo::ik_detail::updatePostureReferences(r.p, r.theta);
   return r;
 }
 
-double totalOf(const RandomProblem& r, const ObjectiveScope& scope, const double* x,
-               double* grad = nullptr) {
-  return objectiveTerms(r.p, r.theta, scope, x, grad).total();
+// One evaluation the way the solvers make it: a sample (its neighbours asked for) or a
+// window [first, last), with the pins acting there.
+struct Scope {
+  std::size_t first = 0, last = 0;
+  bool previous = true, next = true;  // the sample's neighbours (sample scopes only)
+  bool sample() const { return last == first + 1; }
+};
+
+double valueOf(const RandomProblem& r, const Scope& s, const double* x, double* grad = nullptr) {
+  std::vector<PinTarget> pins;
+  collectPinTargets(r.p, r.theta, s.first, s.last, true, pins);
+  if (s.sample())
+    return sampleObjective(r.p, r.theta, s.first, s.previous, s.next, pins.data(), pins.size(), x,
+                           grad);
+  return objectiveTerms(r.p, r.theta, s.first, s.last, pins.data(), pins.size(), x, grad).sum;
+}
+
+std::vector<double> anglesOf(const RandomProblem& r, const Scope& s) {
+  std::vector<double> x;
+  for (std::size_t t = s.first; t < s.last; ++t)
+    x.insert(x.end(), r.theta[t].begin(), r.theta[t].end());
+  return x;
+}
+
+bool isPinSource(const Problem& p, std::size_t t) {
+  for (const auto& pin : p.pins)
+    if (pin.source == t) return true;
+  return false;
 }
 
 // Central differences of the scope's value in each of its variables, against its gradient.
-void expectGradientMatches(const RandomProblem& r, ObjectiveScope scope) {
-  const std::size_t nv = 4 * (scope.last - scope.first);
-  std::vector<double> x(nv), grad(nv);
-  for (std::size_t t = scope.first; t < scope.last; ++t)
-    for (int i = 0; i < 4; ++i) x[4 * (t - scope.first) + i] = r.theta[t][i];
-  totalOf(r, scope, x.data(), grad.data());
+void expectGradientMatches(const RandomProblem& r, const Scope& scope) {
+  const std::vector<double> x = anglesOf(r, scope);
+  std::vector<double> grad(x.size());
+  valueOf(r, scope, x.data(), grad.data());
   double scale = 0.0;
   for (double g : grad) scale = std::max(scale, std::fabs(g));
   ASSERT_GT(scale, 0.0);
   constexpr double h = 1e-6;
-  for (std::size_t k = 0; k < nv; ++k) {
+  for (std::size_t k = 0; k < x.size(); ++k) {
     if (!r.p.solvable[scope.first + k / 4]) continue;
     std::vector<double> up = x, down = x;
     up[k] += h;
     down[k] -= h;
-    const double fd = (totalOf(r, scope, up.data()) - totalOf(r, scope, down.data())) / (2 * h);
+    const double fd = (valueOf(r, scope, up.data()) - valueOf(r, scope, down.data())) / (2 * h);
     EXPECT_NEAR(grad[k], fd, 1e-6 * scale)
         << "variable " << k << " of samples [" << scope.first << ", " << scope.last << ")";
   }
@@ -99,86 +122,66 @@ TEST(IkObjective, ProblemHasEveryTerm) {
   EXPECT_TRUE(std::isfinite(r.p.swivelRef_rad[12]));
 }
 
-TEST(IkObjective, SampleAndWindowScopesAddUpToTheObjective) {
+// Each sample with the regularity to its predecessor and its own pins takes every term of J
+// once; a window over everything takes them all.
+TEST(IkObjective, SamplesAndWindowAddUpToTheObjective) {
   for (unsigned seed : {3u, 4u, 5u}) {
     const RandomProblem r = makeRandomProblem(seed);
-    const double whole = objective(r.p, r.theta).total();
+    const ObjectiveParts parts = objective(r.p, r.theta);
+    const double whole = parts.total();
     ASSERT_TRUE(std::isfinite(whole));
-
-    // Every sample once with the regularity to its predecessor and its own pins: each term
-    // of J exactly once.
+    EXPECT_NEAR(parts.sum, whole, kAgreement * whole);
     double samples = 0.0;
-    std::vector<PinTarget> pins;
-    for (std::size_t t = 0; t < r.p.n; ++t) {
-      pins.clear();
-      collectPinTargets(r.p, r.theta, t, t + 1, true, pins);
-      samples += totalOf(r, {t, t + 1, true, false, pins.data(), pins.size()}, r.theta[t].data());
-    }
+    for (std::size_t t = 0; t < r.p.n; ++t)
+      if (r.p.solvable[t]) samples += valueOf(r, {t, t + 1, true, false}, r.theta[t].data());
     EXPECT_NEAR(samples, whole, kAgreement * whole) << "seed " << seed;
-
-    // Consecutive windows of 8 (the solver's size) alike, and one window over everything
-    // with both seams, as solveIkWholeTrajectory evaluates it.
-    double windows = 0.0;
-    for (std::size_t a = 0; a < r.p.n; a += 8) {
-      const std::size_t b = std::min(a + 8, r.p.n);
-      pins.clear();
-      collectPinTargets(r.p, r.theta, a, b, true, pins);
-      windows += totalOf(r, {a, b, true, false, pins.data(), pins.size()}, nullptr);
-    }
-    EXPECT_NEAR(windows, whole, kAgreement * whole) << "seed " << seed;
-    pins.clear();
-    collectPinTargets(r.p, r.theta, 0, r.p.n, true, pins);
-    EXPECT_NEAR(totalOf(r, {0, r.p.n, true, true, pins.data(), pins.size()}, nullptr), whole,
-                kAgreement * whole);
+    EXPECT_NEAR(valueOf(r, {0, r.p.n}, nullptr), whole, kAgreement * whole) << "seed " << seed;
   }
 }
 
-// What the per-sample solve minimises (both neighbours fixed) changes with θ(t) exactly as
-// J does, at every sample that is no pin's source (a pin's source is not pulled by it).
-TEST(IkObjective, SampleScopeChangesAsTheObjective) {
+// What the per-sample solve (both neighbours fixed) and the window solve (the seams fixed)
+// minimise changes with their variables exactly as J does, wherever no pin's source moves
+// (a pin does not pull its source).
+TEST(IkObjective, SampleAndWindowChangeAsTheObjective) {
   RandomProblem r = makeRandomProblem(4);
   const double whole = objective(r.p, r.theta).total();
   std::mt19937 rng(9);
   std::uniform_real_distribution<double> step(-0.1, 0.1);
-  std::vector<PinTarget> pins;
-  int checked = 0;
-  for (std::size_t t = 0; t < r.p.n; ++t) {
-    bool source = false;
-    for (const auto& pin : r.p.pins) source = source || pin.source == t;
-    if (!r.p.solvable[t] || source) continue;
-    pins.clear();
-    collectPinTargets(r.p, r.theta, t, t + 1, true, pins);
-    const ObjectiveScope scope{t, t + 1, true, true, pins.data(), pins.size()};
-    JointAngles moved = r.theta[t];
+  std::vector<Scope> scopes;
+  for (std::size_t t = 0; t < r.p.n; ++t)
+    if (r.p.solvable[t] && !isPinSource(r.p, t)) scopes.push_back({t, t + 1, true, true});
+  ASSERT_GT(scopes.size(), 50u);
+  // Windows over each occlusion with its pinned ends, over the unsolvable sample, the ends.
+  for (auto [a, b] :
+       {std::pair<std::size_t, std::size_t>{10, 18}, {30, 35}, {46, 54}, {0, 8}, {52, 60}})
+    scopes.push_back({a, b});
+  for (const Scope& s : scopes) {
+    const std::vector<double> x = anglesOf(r, s);
+    std::vector<double> moved = x;
     for (double& v : moved) v += step(rng);
-    const double sampleChange = totalOf(r, scope, moved.data()) - totalOf(r, scope, nullptr);
-    const JointAngles kept = r.theta[t];
-    r.theta[t] = moved;
+    const double change = valueOf(r, s, moved.data()) - valueOf(r, s, x.data());
+    const std::vector<JointAngles> kept = r.theta;
+    for (std::size_t t = s.first; t < s.last; ++t)
+      for (int i = 0; i < 4; ++i)
+        if (r.p.solvable[t]) r.theta[t][i] = moved[4 * (t - s.first) + i];
     const double objectiveChange = objective(r.p, r.theta).total() - whole;
-    r.theta[t] = kept;
-    EXPECT_NEAR(sampleChange, objectiveChange, kAgreement * whole) << "sample " << t;
-    ++checked;
+    r.theta = kept;
+    EXPECT_NEAR(change, objectiveChange, kAgreement * whole)
+        << "samples [" << s.first << ", " << s.last << ")";
   }
-  EXPECT_GT(checked, 50);
 }
 
 TEST(IkObjective, GradientsMatchCentralDifferences) {
   const RandomProblem r = makeRandomProblem(5);
-  std::vector<PinTarget> pins;
   // Samples: plain, elbow hidden with a swivel reference, pinned at an occlusion's first and
-  // last sample, hand hidden, next to the unsolvable sample, the trajectory's ends.
+  // last sample, hand hidden, beside the unsolvable sample, the trajectory's ends.
   for (std::size_t t : {0ul, 5ul, 10ul, 12ul, 17ul, 30ul, 32ul, 49ul, 51ul, 59ul}) {
-    pins.clear();
-    collectPinTargets(r.p, r.theta, t, t + 1, true, pins);
-    expectGradientMatches(r, {t, t + 1, true, true, pins.data(), pins.size()});
-    expectGradientMatches(r, {t, t + 1, true, false, pins.data(), pins.size()});
+    expectGradientMatches(r, {t, t + 1, true, true});
+    expectGradientMatches(r, {t, t + 1, true, false});
   }
   // Windows across each occlusion and across the unsolvable sample, seams included.
-  for (auto [a, b] : {std::pair<std::size_t, std::size_t>{6, 20}, {28, 37}, {46, 54}}) {
-    pins.clear();
-    collectPinTargets(r.p, r.theta, a, b, true, pins);
-    expectGradientMatches(r, {a, b, true, true, pins.data(), pins.size()});
-  }
+  for (auto [a, b] : {std::pair<std::size_t, std::size_t>{6, 20}, {28, 37}, {46, 54}})
+    expectGradientMatches(r, {a, b});
 }
 
 }  // namespace
