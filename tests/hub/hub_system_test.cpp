@@ -579,7 +579,7 @@ TEST(HubSystem, KioskRemovesOnlyOldSessionsTheHubAcknowledged) {
     for (const SessionInfo& s : before) {
       EXPECT_FALSE(s.samplesRemoved);
       EXPECT_EQ(static_cast<int64_t>(kiosk.samples(s.id).size()), s.sampleCount);
-      EXPECT_GT(s.sampleCount, 20);
+      EXPECT_GE(s.sampleCount, 10);  // what recordOneAfterAnother waits for
     }
   }
   std::map<std::string, std::string> digests;
