@@ -109,13 +109,13 @@ void Appliance::Impl::scheduleCameraCheck(double now_s) {
   const BoxState s = machine.state();
   if ((s != BoxState::Idle && s != BoxState::Recording) || !machine.cameraAvailable()) return;
   if (sceneReference) {
-    capture->beginCameraCheck(sceneReference, config.calibration.checkFrames);
+    cameraCheckId = capture->beginCameraCheck(sceneReference, config.calibration.checkFrames);
     cameraCheckGravityOnly = false;
   } else if (!mounting && s == BoxState::Idle) {
-    capture->beginCameraCheck(nullptr, config.calibration.checkFrames);
+    cameraCheckId = capture->beginCameraCheck(nullptr, config.calibration.checkFrames);
     cameraCheckGravityOnly = true;
   } else if (sessionOnDefaultMounting() && !sessionGravityChecked) {
-    capture->beginCameraCheck(nullptr, config.calibration.checkFrames, true);
+    cameraCheckId = capture->beginCameraCheck(nullptr, config.calibration.checkFrames, true);
     cameraCheckGravityOnly = true;
     sessionGravityChecked = true;
   } else {
@@ -147,7 +147,9 @@ void Appliance::Impl::giveGravityToSession() {
 }
 
 void Appliance::Impl::finishCameraCheck(const CameraCheckResult& result) {
-  if (!cameraCheckPending) return;  // asked before a calibration replaced the reference
+  // An answer to a request made before a calibration replaced the reference (its frames
+  // may be older than the new reference, its evaluation finished after it).
+  if (!cameraCheckPending || result.id != cameraCheckId) return;
   cameraCheckPending = false;
   const double now = monotonicSeconds();
   nextCameraCheck_s = now + config.calibration.checkInterval_s;

@@ -119,6 +119,7 @@ struct Appliance::Impl {
   CameraCheckStatus cameraCheck;
   double nextCameraCheck_s = 0;
   bool cameraCheckPending = false;  // a check asked of the capture thread, not answered yet
+  uint64_t cameraCheckId = 0;       // ... its id (CaptureLoop::beginCameraCheck)
   bool cameraCheckGravityOnly = false;  // ... and it only measures gravity (no reference)
   int cameraChecksOverThreshold = 0;  // consecutive checks above the threshold
   std::optional<MountingChoice> sessionMounting;  // the recording session's, once it started

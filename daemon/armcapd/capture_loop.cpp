@@ -50,6 +50,7 @@ struct CaptureLoop::CameraCheckCapture {
   hal::CameraInfo camera;               // of the frames
   bool duringSession = false;           // a session recorded while they were taken
   bool gravityWhileRecording = false;   // ... and the depth planes are measured anyway
+  uint64_t id = 0;                      // the request's
 };
 
 namespace {
@@ -139,14 +140,16 @@ void CaptureLoop::cancelCalibration() {
                          [&] { return appliedGeneration_ >= generation || stopping_.load(); });
 }
 
-void CaptureLoop::beginCameraCheck(std::shared_ptr<const SceneReference> reference, int frames,
-                                   bool gravityWhileRecording) {
+uint64_t CaptureLoop::beginCameraCheck(std::shared_ptr<const SceneReference> reference,
+                                       int frames, bool gravityWhileRecording) {
   std::lock_guard<std::mutex> lock(mutex_);
+  ++checkId_;
   checkRequested_ = true;
   checkReference_ = std::move(reference);
   checkFrames_ = frames;
   checkGravityWhileRecording_ = gravityWhileRecording;
   ++requestGeneration_;
+  return checkId_;
 }
 
 bool CaptureLoop::healthy(double now_s) const { return now_s - heartbeat_s_.load() < 5.0; }
@@ -185,6 +188,7 @@ void CaptureLoop::applyRequests() {
     check_->reference = std::move(checkReference_);
     check_->frames = std::max(1, checkFrames_);
     check_->gravityWhileRecording = checkGravityWhileRecording_;
+    check_->id = checkId_;
     checkReference_.reset();
     checkRequested_ = false;
   }
@@ -525,6 +529,7 @@ void CaptureLoop::runChecks() {
 // Check thread: the depth's rotation against the reference and the frames' gravity.
 CameraCheckResult CaptureLoop::evaluateCheck(CameraCheckCapture& c) {
   CameraCheckResult result;
+  result.id = c.id;
   algo::CameraRotation& rotation = result.rotation;
   if (c.grids.empty()) {
     rotation.reason = c.reference ? "no depth in the reference" : "no reference";

@@ -190,14 +190,17 @@ TEST_F(CaptureLoopTest, CameraChecksAreEvaluatedOffTheCaptureThread) {
   ASSERT_TRUE(eventually([&] { return capture_->cameraStreaming(); }));
   const int64_t session = storage_->createSession(0, "fake", 0);
   capture_->beginSession(session);
-  capture_->beginCameraCheck(nullptr, 3);
+  const uint64_t first = capture_->beginCameraCheck(nullptr, 3);
   ASSERT_TRUE(eventually([&] { return checks().size() == 1; }));
   const uint64_t frames = capture_->endSession();
   EXPECT_GT(frames, 0u);
-  capture_->beginCameraCheck(nullptr, 3);
+  const uint64_t second = capture_->beginCameraCheck(nullptr, 3);
   ASSERT_TRUE(eventually([&] { return checks().size() == 2; }, 10));
   ::usleep(100000);
-  ASSERT_EQ(checks().size(), 2u);  // one answer per request
+  ASSERT_EQ(checks().size(), 2u);  // one answer per request, with its id
+  EXPECT_EQ(checks()[0].id, first);
+  EXPECT_EQ(checks()[1].id, second);
+  EXPECT_NE(first, second);
   EXPECT_EQ(checks()[0].rotation.reason, "no reference");
   EXPECT_EQ(checks()[0].gravity.estimate.reason,
             "gravity from the depth planes is not measured while recording");

@@ -53,6 +53,7 @@ struct CaptureSettings {
 
 /// A camera check (CaptureLoop::beginCameraCheck) over its frames.
 struct CameraCheckResult {
+  uint64_t id = 0;  ///< beginCameraCheck's: an answer to an older request is told apart
   /// Against the reference's depth; measured false (with the reason) without one.
   algo::CameraRotation rotation;
   GravityMeasurement gravity;  ///< of the same frames (measureGravity)
@@ -148,9 +149,10 @@ class CaptureLoop {
   /// compared with reference's depth, and their gravity measured (measureGravity), then
   /// cameraChecked. A null reference measures gravity only. A new request replaces one
   /// under way. Gravity from the depth planes costs the CPU a recording needs: frames taken
-  /// while a session records do not measure it, unless gravityWhileRecording.
-  void beginCameraCheck(std::shared_ptr<const SceneReference> reference, int frames,
-                        bool gravityWhileRecording = false);
+  /// while a session records do not measure it, unless gravityWhileRecording. Returns the
+  /// request's id, which its CameraCheckResult carries.
+  uint64_t beginCameraCheck(std::shared_ptr<const SceneReference> reference, int frames,
+                            bool gravityWhileRecording = false);
 
   /// The camera is open and started (frames may not be arriving yet: see CaptureCallbacks).
   bool cameraStreaming() const { return streaming_.load(); }
@@ -211,6 +213,7 @@ class CaptureLoop {
   std::shared_ptr<const SceneReference> checkReference_;
   int checkFrames_ = 0;
   bool checkGravityWhileRecording_ = false;
+  uint64_t checkId_ = 0;  // the newest request's
 
   // Capture thread only.
   bool justLost_ = false;       // the reopen that fails right after a loss is not news
