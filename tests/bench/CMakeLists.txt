@@ -42,4 +42,8 @@ armcap_bench(bench_process SOURCES bench_process.cpp LIBS daemon_pipeline)
 # needs a PostgreSQL server (tests/hub/test_postgres.sh start DIR; ARMCAP_TEST_POSTGRES=DIR)
 if(TARGET daemon_hub)
   armcap_bench(bench_hub_dashboard SOURCES bench_hub_dashboard.cpp LIBS daemon_hub PkgConfig::LIBPQ)
+  # the hub's sync of 50 fake kiosks (armcapd's API over loopback HTTP, generated sessions):
+  # first full sync, nightly sync, patient progress, database and table sizes
+  armcap_bench(bench_hub_sync SOURCES bench_hub_sync.cpp LIBS daemon_hub daemon_formats algo_metrics
+               PkgConfig::LIBPQ PkgConfig::HTTPLIB nlohmann_json::nlohmann_json)
 endif()
