@@ -117,7 +117,7 @@ class FakeKiosk {
     std::snprintf(id, sizeof id, "%08x-f00d-4000-8000-000000000000", index_);
     databaseId_ = id;
     // Two workers (the hub keeps one connection per kiosk), keep-alive as long as the hub
-    // wants it, no Nagle delay (26 ms per request otherwise: platform.md).
+    // wants it, no Nagle delay (26 ms per keep-alive request otherwise).
     server_.new_task_queue = [] { return new httplib::ThreadPool(2); };
     server_.set_keep_alive_max_count(1000000);
     server_.set_tcp_nodelay(true);
