@@ -37,7 +37,6 @@ struct CaptureLoop::Calibration {
   std::vector<hal::Frame> gravityFrames;  // spread over the capture, for its gravity
   double lastGravityFrame_s = 0;
   int frames = 0;
-  int minFrames = algo::MountingParams{}.minFrames;  // sheet frames a verdict needs
 };
 
 // A camera check: grids of consecutive frames (capture thread), then the rotation against
@@ -454,7 +453,8 @@ void CaptureLoop::calibrateFrame(const hal::Frame& frame, double now) {
   // A camera slower than it should be (a loaded box) has the capture run on, up to
   // kCalibrationStretch times its length, until enough frames showed the sheet to decide.
   const double elapsed = now - c.started_s;
-  const bool enoughFrames = !c.calibrator || c.calibrator->framesPosed() >= c.minFrames;
+  const bool enoughFrames =
+      !c.calibrator || c.calibrator->framesPosed() >= algo::MountingParams{}.minFrames;
   if (elapsed < c.duration_s || (!enoughFrames && elapsed < kCalibrationStretch * c.duration_s))
     return;
   SceneReference reference;
